@@ -1,0 +1,117 @@
+"""What the loop shows its observers (recorder, rerun, MAVLink): one `Tick` per controller tick.
+
+Observers never touch the physics or the control law. The bridge calls, in order:
+`on_start(run)` once, `on_tick(tick)` after every controller tick, and `on_end(outcome)` once
+(also after a divergence or Ctrl-C). The arrays in a `Tick` are reused by the bridge: an
+observer copies what it keeps.
+
+Vector slots:
+- outputs `y`, `y_meas`, `y_ref`, `e`: `[q, v, p, r]` (pitch rate rad/s, airspeed minus trim m/s,
+  roll rate rad/s, yaw rate rad/s), the paper's C order.
+- inputs `u_cmd`, `u_applied`, `u_min`, `u_max`: `[elevator_deg, thrust_n, aileron_deg, rudder_deg]`,
+  perturbations from trim in the paper's input units (see `cosim.units`).
+- `K`, `beta`: the gains in use, one per output channel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Protocol
+
+import numpy as np
+
+
+@dataclass
+class Tick:
+    """The loop's state after controller tick `k` (time `t_s = k * dt_s`). Reused between calls."""
+
+    k: int = 0
+    t_s: float = 0.0
+    y: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    y_meas: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    y_ref: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    e: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    u_cmd: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    u_applied: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    saturated: np.ndarray = field(default_factory=lambda: np.zeros(4, dtype=bool))
+    K: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    beta: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    phi_norm: float = 0.0
+    gust_down_mps: float = 0.0
+    alpha_rad: float = 0.0
+    beta_rad: float = 0.0
+    airspeed_mps: float = 0.0
+    groundspeed_mps: float = 0.0
+    altitude_m: float = 0.0
+    climb_rate_mps: float = 0.0
+    roll_rad: float = 0.0
+    pitch_rad: float = 0.0
+    yaw_rad: float = 0.0
+    rates_body_rps: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    accel_body_mps2: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    position_ned_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    velocity_ned_mps: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    lat_deg: float = 0.0
+    lon_deg: float = 0.0
+    throttle_frac: float = 0.0
+
+
+@dataclass(frozen=True)
+class GainChange:
+    """A gain changed between ticks `k` and `k + 1`; `accepted` is False when validation refused it."""
+
+    k: int
+    name: str
+    old: float
+    new: float
+    accepted: bool
+
+
+class GainTable(Protocol):
+    """The controller's tunable gains, by MAVLink-style name (`K_1`..`K_4`, `BETA_1`.., `LAMBDA_1`.., `GAMMA`)."""
+
+    def names(self) -> list[str]: ...
+
+    def get(self, name: str) -> float: ...
+
+    def request(self, name: str, value: float) -> float:
+        """Queue a change for the next tick boundary; returns the value that will be in effect."""
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """What an observer learns at start-up."""
+
+    plant: str
+    duration_s: float
+    control_dt_s: float
+    fdm_dt_s: float
+    n_ticks: int
+    u_min: np.ndarray
+    u_max: np.ndarray
+    gains: GainTable
+    realtime: bool
+    home_lat_deg: float
+    home_lon_deg: float
+    home_alt_m: float
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How the run ended: `status` is 'completed', 'diverged' or 'interrupted'."""
+
+    status: str
+    message: str
+    ticks_done: int
+    gain_changes: tuple[GainChange, ...] = ()
+
+
+class Observer(Protocol):
+    def on_start(self, run: RunInfo) -> None: ...
+
+    def on_tick(self, tick: Tick) -> None: ...
+
+    def on_end(self, outcome: Outcome) -> None: ...
+
+
+ObserverFactory = Callable[[], Observer]
