@@ -1,0 +1,58 @@
+"""The paper's Osprey plant, Eqs. (39)-(42): the numbers the stand-in and the paper plant are held to.
+
+State slots `x = [v, alpha, q, theta, beta, p, r, phi]` (perturbations from the 25 m/s, 60 m trim:
+m/s, rad, rad/s, rad, rad, rad/s, rad/s, rad). Inputs `u = [elevator, thrust, aileron, rudder]` in the
+paper's units, which this project takes to be degrees for the surfaces and newtons for thrust
+(see `cosim.units`). Gravity is not in A: it is in f (Eq. 41), so a full Jacobian is compared with
+`A + df/dx` at trim, see `full_jacobian_at_trim`.
+"""
+
+import numpy as np
+
+V0_MPS = 25.0
+ALTITUDE_M = 60.0
+GRAVITY_MPS2 = 9.81
+F_LAT_BANK_GAIN = 0.39  # Eq. (41): beta_dot gets 0.39 sin(phi); 0.39 ~ g / V0
+
+A_LON = np.array([
+    [-0.15, 11.08, 0.08, 0.0],
+    [-0.03, -7.17, 0.83, 0.0],
+    [0.0, -37.35, -9.96, 0.0],
+    [0.0, 0.0, 1.0, 0.0],
+])
+A_LAT = np.array([
+    [-0.69, -0.03, -0.99, 0.0],
+    [-3.13, -12.92, 1.1, 0.0],
+    [17.03, -0.10, -0.97, 0.0],
+    [0.0, 1.0, -0.03, 0.0],
+])
+B_LAT = np.array([
+    [0.0, 0.0],
+    [1.5, -0.02],
+    [-0.09, 0.17],
+    [0.0, 0.0],
+])
+
+# Eq. (42): g = (1/V0) (U_ds/2) (1 - cos(pi d/H)) * GUST_VECTOR, a downdraft acting as alpha -= w/V0.
+GUST_VECTOR = np.array([-11.1, 7.2, 37.4, 0.0])
+GUST_U_DS_MPS = 10.12
+GUST_H_M = 15.24
+
+
+def block_diag(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Two blocks on the diagonal, zeros elsewhere."""
+    out = np.zeros((a.shape[0] + b.shape[0], a.shape[1] + b.shape[1]))
+    out[: a.shape[0], : a.shape[1]] = a
+    out[a.shape[0]:, a.shape[1]:] = b
+    return out
+
+
+A = block_diag(A_LON, A_LAT)
+
+
+def full_jacobian_at_trim() -> np.ndarray:
+    """`A + df/dx` at trim (theta = phi = 0): what a linearisation of the full dynamics should give."""
+    jac = A.copy()
+    jac[0, 3] += -GRAVITY_MPS2
+    jac[4, 7] += F_LAT_BANK_GAIN
+    return jac
