@@ -8,6 +8,7 @@ paper's units, which this project takes to be degrees for the surfaces and newto
 """
 
 import numpy as np
+from scipy.linalg import block_diag
 
 V0_MPS = 25.0
 ALTITUDE_M = 60.0
@@ -37,14 +38,6 @@ B_LAT = np.array([
 GUST_VECTOR = np.array([-11.1, 7.2, 37.4, 0.0])
 GUST_U_DS_MPS = 10.12
 GUST_H_M = 15.24
-
-
-def block_diag(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Two blocks on the diagonal, zeros elsewhere."""
-    out = np.zeros((a.shape[0] + b.shape[0], a.shape[1] + b.shape[1]))
-    out[: a.shape[0], : a.shape[1]] = a
-    out[a.shape[0]:, a.shape[1]:] = b
-    return out
 
 
 A = block_diag(A_LON, A_LAT)

@@ -1,0 +1,143 @@
+"""The lockstep co-simulation loop: one loop for every plant, counting integer ticks.
+
+Each controller tick `k` (time `t_s = k * control_dt_s`):
+1. the plant is sampled and its outputs `y = [q, v, p, r]` measured, with noise added;
+2. gain changes queued by observers (a ground station) are applied;
+3. the controller computes `u_k`; it is clipped at the actuator limits (saturated ticks are counted)
+   and held (zero-order hold) over the next `ratio` FDM steps;
+4. observers see the tick;
+5. the plant takes `ratio = fdm_rate_hz / control_rate_hz` steps (an integer, checked at start-up),
+   with the gust wind updated at every FDM step from the distance flown (the airspeed sampled at the
+   tick is held over its FDM steps for that integral).
+
+The loop stops early on divergence (non-finite signals, |alpha| beyond the aero model's range, altitude
+below 0) or Ctrl-C; the observers' `on_end` runs in every case, so no recorded data is lost.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from cosim.disturbances import GustTracker, SensorNoise
+from cosim.errors import UsageError
+from cosim.gains import ControllerGains
+from cosim.observer import Observer, Outcome, RunInfo, Tick
+from cosim.plants import Plant
+
+ALPHA_LIMIT_RAD = 0.45
+"""The range of alpha over which the stand-in's aerodynamic tables are valid (both plants are held to it)."""
+
+
+def rate_ratio(control_rate_hz: float, fdm_rate_hz: float) -> int:
+    """FDM steps per controller tick; a `UsageError` unless it is a whole number >= 1."""
+    for label, rate in (("--control-rate-hz", control_rate_hz), ("--fdm-rate-hz", fdm_rate_hz)):
+        if not (math.isfinite(rate) and rate > 0):
+            raise UsageError(f"{label} must be a positive number of hertz, got {rate}")
+    ratio = fdm_rate_hz / control_rate_hz
+    if ratio < 1.0 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise UsageError(f"--fdm-rate-hz ({fdm_rate_hz:g}) must be a whole multiple of --control-rate-hz "
+                         f"({control_rate_hz:g}); the ratio is {ratio:.6g}")
+    return int(round(ratio))
+
+
+@dataclass
+class Loop:
+    """Everything one run needs. `speed` is the pacing: 1 real time, 0 as fast as possible."""
+
+    plant: Plant
+    controller: object
+    state: object
+    gains: ControllerGains
+    noise: SensorNoise
+    gust: GustTracker
+    control_dt_s: float
+    ratio: int
+    n_ticks: int
+    observers: list[Observer]
+    speed: float = 0.0
+
+    def run_info(self) -> RunInfo:
+        p = self.plant
+        return RunInfo(plant=p.name, duration_s=self.n_ticks * self.control_dt_s,
+                       control_dt_s=self.control_dt_s, fdm_dt_s=p.dt_s, n_ticks=self.n_ticks,
+                       u_min=p.u_min, u_max=p.u_max, gains=self.gains, realtime=self.speed > 0,
+                       home_lat_deg=p.home_lat_deg, home_lon_deg=p.home_lon_deg, home_alt_m=p.home_alt_m)
+
+    def run(self, progress=None) -> Outcome:
+        """Fly all ticks; `progress(k)` is called every tick when given. Returns how the run ended."""
+        for obs in self.observers:
+            obs.on_start(self.run_info())
+        tick = Tick()
+        status, message, done = "completed", "", 0
+        wall0 = time.perf_counter()
+        try:
+            for k in range(self.n_ticks):
+                self._tick(k, tick)
+                done = k + 1
+                problem = _divergence(tick)
+                if problem:
+                    status, message = "diverged", f"diverged at t = {tick.t_s:.3f} s: {problem}"
+                    break
+                self._step_plant(k, tick.airspeed_mps)
+                if progress is not None:
+                    progress(k)
+                if self.speed > 0:
+                    _sleep_until(wall0 + done * self.control_dt_s / self.speed)
+        except KeyboardInterrupt:
+            status, message = "interrupted", f"interrupted at t = {done * self.control_dt_s:.3f} s"
+        outcome = Outcome(status=status, message=message, ticks_done=done,
+                          gain_changes=tuple(self.gains.changes))
+        for obs in self.observers:
+            obs.on_end(outcome)
+        return outcome
+
+    def _tick(self, k: int, tick: Tick) -> None:
+        plant, ctrl = self.plant, self.controller
+        tick.k, tick.t_s = k, k * self.control_dt_s
+        plant.sample(tick)
+        tick.y[:] = plant.outputs()
+        tick.y_ref[:] = ctrl.reference_output(self.state)
+        tick.y_meas[:] = tick.y + self.noise.sample(k, tick.y_ref)
+        np.subtract(tick.y, tick.y_ref, out=tick.e)
+        if self.gains.pending:
+            self.state = dataclasses.replace(self.state, gains=self.gains.apply(k))
+        u, self.state = ctrl.step(self.state, tick.y_meas)
+        tick.u_cmd[:] = u
+        np.clip(u, plant.u_min, plant.u_max, out=tick.u_applied)
+        np.not_equal(tick.u_applied, tick.u_cmd, out=tick.saturated)
+        plant.set_input(tick.u_applied)
+        tick.K[:] = self.state.K
+        tick.beta[:] = self.state.beta
+        tick.phi_norm = ctrl.phi_norm(self.state)
+        tick.gust_down_mps = self.gust.down_mps
+        for obs in self.observers:
+            obs.on_tick(tick)
+
+    def _step_plant(self, k: int, airspeed_mps: float) -> None:
+        plant, gust = self.plant, self.gust
+        for n in range(k * self.ratio, (k + 1) * self.ratio):
+            if gust.gust is not None:
+                plant.set_wind_ned_mps(gust.wind_ned_mps(n, airspeed_mps))
+            plant.step()
+
+
+def _divergence(tick: Tick) -> str:
+    """Why the run must stop, or '' when it may go on."""
+    if not (np.all(np.isfinite(tick.y)) and np.all(np.isfinite(tick.u_cmd))):
+        return "a signal is not finite (NaN or inf)"
+    if abs(tick.alpha_rad) > ALPHA_LIMIT_RAD:
+        return f"alpha = {tick.alpha_rad:.3f} rad is outside the aero model's range of +/-{ALPHA_LIMIT_RAD} rad"
+    if tick.altitude_m < 0.0:
+        return f"altitude {tick.altitude_m:.1f} m is below the ground"
+    return ""
+
+
+def _sleep_until(wall_s: float) -> None:
+    delay = wall_s - time.perf_counter()
+    if delay > 0:
+        time.sleep(delay)

@@ -1,0 +1,59 @@
+"""The JSBSim stand-in as a bridge `Plant`: paper-unit perturbations in, SI outputs out.
+
+The command sent to JSBSim is `trim.u_si + paper_to_si(u_paper)`; the limits `u_min`/`u_max` are the
+adapter's absolute limits minus the trim, in paper units. Outputs `y = [q, V - V_trim, p, r]` are read at
+the controller rate; all unit conversion to JSBSim's feet and knots stays in `cosim.fdm`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cosim.fdm import JSBSimFDM
+from cosim.geodesy import ned_from_geodetic
+from cosim.observer import Tick
+from cosim.units import paper_to_si, si_to_paper
+
+
+class JSBSimPlant:
+    name = "jsbsim"
+
+    def __init__(self, aircraft: str, fdm_rate_hz: float, airspeed_mps: float, altitude_m: float,
+                 turbulence: str | None = None, seed: int = 0):
+        self.fdm = JSBSimFDM(aircraft, fdm_rate_hz)
+        self.trim = self.fdm.trim(airspeed_mps, altitude_m)
+        self.fdm.set_turbulence(turbulence, seed)
+        self.dt_s = self.fdm.dt_s
+        self.trim_airspeed_mps = self.trim.airspeed_mps
+        self.u_min = si_to_paper(self.fdm.U_MIN_SI - self.trim.u_si)
+        self.u_max = si_to_paper(self.fdm.U_MAX_SI - self.trim.u_si)
+        self._sample = self.fdm.sample()
+        self.home_lat_deg, self.home_lon_deg = self._sample.lat_deg, self._sample.lon_deg
+        self.home_alt_m = self._sample.altitude_m
+
+    def set_input(self, u_paper: np.ndarray) -> None:
+        self.fdm.set_controls_si(self.trim.u_si + paper_to_si(u_paper))
+
+    def set_wind_ned_mps(self, wind_ned_mps: np.ndarray) -> None:
+        self.fdm.set_wind_ned_mps(wind_ned_mps)
+
+    def step(self) -> None:
+        self.fdm.step()
+
+    def outputs(self) -> np.ndarray:
+        s = self._sample
+        return np.array([s.q_rps, s.airspeed_mps - self.trim_airspeed_mps, s.p_rps, s.r_rps])
+
+    def sample(self, tick: Tick) -> None:
+        s = self._sample = self.fdm.sample()
+        tick.alpha_rad, tick.beta_rad, tick.airspeed_mps = s.alpha_rad, s.beta_rad, s.airspeed_mps
+        tick.roll_rad, tick.pitch_rad, tick.yaw_rad = s.roll_rad, s.pitch_rad, s.yaw_rad
+        tick.rates_body_rps[:] = (s.p_rps, s.q_rps, s.r_rps)
+        tick.accel_body_mps2[:] = s.accel_body_mps2
+        tick.velocity_ned_mps[:] = s.velocity_ned_mps
+        tick.groundspeed_mps = float(np.hypot(s.velocity_ned_mps[0], s.velocity_ned_mps[1]))
+        tick.climb_rate_mps = -float(s.velocity_ned_mps[2])
+        tick.altitude_m, tick.lat_deg, tick.lon_deg = s.altitude_m, s.lat_deg, s.lon_deg
+        tick.position_ned_m[:] = ned_from_geodetic(self.home_lat_deg, self.home_lon_deg, s.lat_deg, s.lon_deg,
+                                                   s.altitude_m)
+        tick.throttle_frac = float(s.thrust_n / self.fdm.U_MAX_SI[1])

@@ -1,0 +1,38 @@
+"""The plants the bridge can fly: the paper's linear Osprey and the JSBSim stand-in, behind one interface.
+
+Both take the controller's input as a perturbation from trim in the paper's units
+`u_paper = [elevator_deg, thrust_n, aileron_deg, rudder_deg]` and give the outputs
+`y = [q, v, p, r]` (rad/s, m/s of airspeed above trim, rad/s, rad/s). `u_min` / `u_max` are the
+actuator limits as perturbations from trim, in the same units. `sample()` fills the telemetry fields
+of a `Tick` (SI).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from cosim import paper_data
+from cosim.observer import Tick
+
+
+class Plant(Protocol):
+    name: str
+    dt_s: float
+    u_min: np.ndarray
+    u_max: np.ndarray
+    trim_airspeed_mps: float
+    home_lat_deg: float
+    home_lon_deg: float
+    home_alt_m: float
+
+    def set_input(self, u_paper: np.ndarray) -> None: ...
+
+    def set_wind_ned_mps(self, wind_ned_mps: np.ndarray) -> None: ...
+
+    def step(self) -> None: ...
+
+    def outputs(self) -> np.ndarray: ...
+
+    def sample(self, tick: Tick) -> None: ...
