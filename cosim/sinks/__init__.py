@@ -1,1 +1,1 @@
-"""Observers that show a run outside the process: rerun viewer, MAVLink ground station."""
+"""Observers that take each tick of the loop elsewhere (rerun viewer or file, ...); see `cosim.observer`."""
