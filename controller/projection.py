@@ -1,0 +1,20 @@
+"""Projection of the parameter estimate onto a ball, the direct form of Eq. (13).
+
+phi_hat = Proj(Gamma psi), psi = Y^T e - int dY^T/dt e + int Y^T Lambda e, so d psi/dt = Y^T r with
+r = de/dt + Lambda e. Proj is the radial clip onto ||phi_hat|| <= radius: inside the ball it is the
+identity; outside, phi_hat = radius * v / ||v||. It keeps phi_hat bounded by `radius` at every tick.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def project_ball(v: np.ndarray, radius: float) -> np.ndarray:
+    """v if ||v|| <= radius, else v scaled onto the sphere of that radius (Euclidean norm)."""
+    norm = math.sqrt(float(v @ v))
+    if norm <= radius:
+        return v
+    return v * (radius / norm)

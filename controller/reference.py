@@ -1,0 +1,175 @@
+"""The paper's reference model, Eq. (43), and its fixed-rate propagation.
+
+State slots `x_m = [v, alpha, q, theta, beta, p, r, phi]` (the plant's slots: m/s, rad, rad/s, rad, rad,
+rad/s, rad/s, rad). Outputs `y_m = C x_m = [q, v, p, r]` (Eq. 40). Reference input
+`u_m = [elevator, thrust, aileron, rudder]` in the paper's input units.
+
+Propagation (`ReferencePropagator`): the matrix exponential of A_m over one tick, with u_m over the tick
+replaced by its cubic Hermite interpolant through (u_m, du_m/dt) at both ends. The only error is the
+interpolation error, at most dt^4/384 * max|d^4 u_m/dt^4| per input, which for the paper's u_m (amplitude
+0.2, unit frequency) at dt = 1 ms is ~5e-16 in u_m and below rounding in x_m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+PAPER_A_LONM = np.array([
+    [0.6, -1.1, 0.0, 0.0],
+    [2.0, -2.2, 0.0, 0.0],
+    [0.0, 0.0, -4.0, -600.0],
+    [0.0, 0.0, 0.1, -10.0],
+])
+PAPER_A_LATM = np.array([
+    [-4.0, -600.0, 0.0, 0.0],
+    [0.1, -10.0, 0.0, 0.0],
+    [0.0, 0.0, 0.6, -1.1],
+    [0.0, 0.0, 2.0, -2.2],
+])
+PAPER_B_LONM = np.array([
+    [0.0, 0.5],
+    [0.0, 0.0],
+    [10.0, 0.0],
+    [0.0, 0.0],
+])
+PAPER_B_LATM = np.array([
+    [0.0, 0.0],
+    [10.0, 0.0],
+    [0.0, 0.5],
+    [0.0, 0.0],
+])
+PAPER_C_LON = np.array([
+    [0.0, 0.0, 1.0, 0.0],
+    [1.0, 0.0, 0.0, 0.0],
+])
+PAPER_C_LAT = np.array([
+    [0.0, 1.0, 0.0, 0.0],
+    [0.0, 0.0, 1.0, 0.0],
+])
+
+
+def _block_diag(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.zeros((a.shape[0] + b.shape[0], a.shape[1] + b.shape[1]))
+    out[: a.shape[0], : a.shape[1]] = a
+    out[a.shape[0]:, a.shape[1]:] = b
+    return out
+
+
+PAPER_A_M = _block_diag(PAPER_A_LONM, PAPER_A_LATM)
+PAPER_B_M = _block_diag(PAPER_B_LONM, PAPER_B_LATM)
+PAPER_C = _block_diag(PAPER_C_LON, PAPER_C_LAT)
+"""The output matrix, y = C x = [q, v, p, r]: the one definition of C in the project."""
+
+for _m in (PAPER_A_M, PAPER_B_M, PAPER_C):
+    _m.flags.writeable = False
+
+PAPER_U_M_AMPLITUDE = 0.2
+
+
+def paper_reference_input(t_s: float) -> np.ndarray:
+    """u_m(t) = [0.2 sin t, 0.2, 0.2 sin t, 0.2 sin t] (Section 5), t in seconds."""
+    s = PAPER_U_M_AMPLITUDE * math.sin(t_s)
+    return np.array([s, PAPER_U_M_AMPLITUDE, s, s])
+
+
+def paper_reference_input_rate(t_s: float) -> np.ndarray:
+    """du_m/dt = [0.2 cos t, 0, 0.2 cos t, 0.2 cos t], per second."""
+    c = PAPER_U_M_AMPLITUDE * math.cos(t_s)
+    return np.array([c, 0.0, c, c])
+
+
+@dataclass(frozen=True)
+class ReferenceModel:
+    """dx_m/dt = A_m x_m + B_m u_m(t), y_m = C x_m (Eq. 2). `u_m_rate` is the exact du_m/dt."""
+
+    A_m: np.ndarray
+    B_m: np.ndarray
+    C: np.ndarray
+    u_m: Callable[[float], np.ndarray]
+    u_m_rate: Callable[[float], np.ndarray]
+
+    def __post_init__(self) -> None:
+        n = self.A_m.shape[0]
+        if self.A_m.shape != (n, n):
+            raise ValueError(f"A_m must be square, got shape {self.A_m.shape}")
+        if self.B_m.ndim != 2 or self.B_m.shape[0] != n:
+            raise ValueError(f"B_m must be ({n}, m), got shape {self.B_m.shape}")
+        m = self.B_m.shape[1]
+        if self.C.shape != (m, n):
+            raise ValueError(f"C must be ({m}, {n}), got shape {self.C.shape}")
+        if np.any(np.linalg.eigvals(self.A_m).real >= 0.0):
+            raise ValueError("A_m must be Hurwitz (Section 3)")
+
+    @property
+    def n_states(self) -> int:
+        return self.A_m.shape[0]
+
+    @property
+    def n_outputs(self) -> int:
+        return self.C.shape[0]
+
+
+def paper_reference_model() -> ReferenceModel:
+    """The reference model of Eq. (43) with the paper's u_m."""
+    return ReferenceModel(PAPER_A_M, PAPER_B_M, PAPER_C, paper_reference_input, paper_reference_input_rate)
+
+
+def expm(a: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring of a degree-20 Taylor series (norm scaled to <= 1/2)."""
+    norm = np.linalg.norm(a, 1)
+    squarings = max(0, int(math.ceil(math.log2(norm / 0.5)))) if norm > 0.5 else 0
+    scaled = a / (2.0 ** squarings)
+    term = np.eye(a.shape[0])
+    out = term.copy()
+    for j in range(1, 21):
+        term = term @ scaled / j
+        out = out + term
+    for _ in range(squarings):
+        out = out @ out
+    return out
+
+
+class ReferencePropagator:
+    """x_m,k -> x_m,k+1 over one tick of `dt_s` seconds, exact for a cubic-in-time u_m (module docstring).
+
+    `advance(x_m, u0, du0, u1, du1)` takes u_m and du_m/dt at the start (0) and end (1) of the tick.
+    """
+
+    def __init__(self, reference: ReferenceModel, dt_s: float) -> None:
+        n, m = reference.n_states, reference.B_m.shape[1]
+        h = float(dt_s)
+        # Van Loan: the top row of expm([[A, B, 0, 0, 0], [0, 0, I, 0, 0], ...] h) holds
+        # G_j = int_0^h e^{A (h - s)} B s^j / j! ds for j = 0..3.
+        size = n + 4 * m
+        z = np.zeros((size, size))
+        z[:n, :n] = reference.A_m
+        z[:n, n:n + m] = reference.B_m
+        for j in range(3):
+            z[n + j * m:n + (j + 1) * m, n + (j + 1) * m:n + (j + 2) * m] = np.eye(m)
+        big = expm(z * h)
+        phi = big[:n, :n]
+        g0, g1, g2, g3 = (big[:n, n + j * m:n + (j + 1) * m] for j in range(4))
+        # Hermite cubic u(s) = u0 + du0 s + a s^2 + b s^3 with
+        # a = (3 (u1 - u0) / h - 2 du0 - du1) / h, b = (2 (u0 - u1) / h + du0 + du1) / h^2;
+        # in the s^j / j! basis the coefficients are u0, du0, 2a, 6b.
+        c2 = 2.0 / h
+        c3 = 6.0 / h ** 2
+        m_u0 = g0 + g2 * c2 * (-3.0 / h) + g3 * c3 * (2.0 / h)
+        m_du0 = g1 + g2 * c2 * (-2.0) + g3 * c3
+        m_u1 = g2 * c2 * (3.0 / h) + g3 * c3 * (-2.0 / h)
+        m_du1 = g2 * c2 * (-1.0) + g3 * c3
+        self._stacked = np.hstack((phi, m_u0, m_du0, m_u1, m_du1))
+        self._stacked.flags.writeable = False
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """[Phi, M_u0, M_du0, M_u1, M_du1] (n x (n + 4 m)): x_m,k+1 = matrix @ [x_m; u0; du0; u1; du1]."""
+        return self._stacked
+
+    def advance(self, x_m: np.ndarray, u0: np.ndarray, du0: np.ndarray, u1: np.ndarray,
+                du1: np.ndarray) -> np.ndarray:
+        return self._stacked @ np.concatenate((x_m, u0, du0, u1, du1))

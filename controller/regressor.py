@@ -1,0 +1,68 @@
+"""The regressor Y of Eq. (9), from reference-model signals alone.
+
+Parametrisation (p = m (n + m) + m (m - 1) / 2 parameters; 54 for n = 8, m = 4):
+
+- N_LP = M C A dx_m/dt - M C A_m dx_m/dt - M C B_m du_m/dt = Theta w, with the known signals
+  `w = [dx_m/dt (n); du_m/dt (m)]` and the unknown `Theta = M C [A - A_m, -B_m]` (m x (n + m)).
+- One unknown per strictly-upper entry U_ij (i < j) of U.
+
+Parameter slots of `phi`: `[Theta row 0, Theta row 1, ..., Theta row m-1, U_ij for i < j in row-major
+order]` (for m = 4: 4 x 12 Theta entries, then U_01, U_02, U_03, U_12, U_13, U_23).
+
+Row i of Eq. (9): (Y phi)_i = Theta_i . w - sum_{j > i} D_i U_ij D_j (Y phi_hat)_j, so row i of Y holds w
+in Theta_i's slots and -D_i D_j (Y phi_hat)_j in U_ij's slot. Y phi_hat depends on the lower rows of Y,
+so z = Y phi_hat is found "from the last row upward": z solves (I + D N D) z = Theta_hat w with N the
+strictly-upper part built from phi_hat's U slots. D N D is nilpotent, so the solve is the exact Horner
+series z = v - P (v - P (v - ...)), P = D N D, with m - 1 matrix-vector products and no row loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def regressor_size(n: int, m: int) -> int:
+    """Number of parameters p for n states and m outputs."""
+    return m * (n + m) + m * (m - 1) // 2
+
+
+def pack_parameters(theta: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """phi from Theta (m x (n + m)) and the unit upper triangular U (m x m), in the module's slot order."""
+    rows, cols = np.triu_indices(u.shape[0], k=1)
+    return np.concatenate((np.asarray(theta, dtype=float).ravel(), np.asarray(u, dtype=float)[rows, cols]))
+
+
+class Regressor:
+    """Builds Y (m x p) for a known sign matrix D, given as its diagonal `d` (entries +-1)."""
+
+    def __init__(self, d: np.ndarray, n: int) -> None:
+        d = np.asarray(d, dtype=float)
+        m = d.shape[0]
+        self.n, self.m = n, m
+        self.n_signals = n + m
+        self.n_theta = m * (n + m)
+        self.p = regressor_size(n, m)
+        self._u_rows, self._u_cols = np.triu_indices(m, k=1)
+        self._u_signs = d[self._u_rows] * d[self._u_cols]  # D_i D_j per U slot
+        self._u_slots = self.n_theta + np.arange(self._u_rows.size)
+
+    def signals(self, x_m_rate: np.ndarray, u_m_rate: np.ndarray) -> np.ndarray:
+        """w = [dx_m/dt; du_m/dt]."""
+        return np.concatenate((x_m_rate, u_m_rate))
+
+    def estimate_output(self, w: np.ndarray, phi_hat: np.ndarray) -> np.ndarray:
+        """z = Y phi_hat where Y's U-columns themselves use this z (the triangular solve of Eq. 9)."""
+        v = phi_hat[:self.n_theta].reshape(self.m, self.n_signals) @ w
+        p = np.zeros((self.m, self.m))
+        p[self._u_rows, self._u_cols] = self._u_signs * phi_hat[self.n_theta:]
+        z = v
+        for _ in range(self.m - 1):
+            z = v - p @ z
+        return z
+
+    def matrix(self, w: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Y (m x p): w in each row's Theta slots, -D_i D_j z_j in U_ij's slot."""
+        y = np.zeros((self.m, self.p))
+        y[:, :self.n_theta].reshape(self.m, self.m, self.n_signals)[np.arange(self.m), np.arange(self.m)] = w
+        y[self._u_rows, self._u_slots] = -self._u_signs * z[self._u_cols]
+        return y

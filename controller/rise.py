@@ -1,0 +1,234 @@
+"""The RISE + adaptive model-reference tracking law, Eqs. (10)-(13) and (37)-(38), at a fixed rate.
+
+Vector slots: outputs `y`, `e` in C's order (for the paper, `[q, v, p, r]`); the input `u` in the
+paper's input units (`[elevator_deg, thrust_n, aileron_deg, rudder_deg]`): to the law it is just a vector.
+
+At tick k (t = k dt_s), with left-rectangle (causal) sums for the integrals:
+
+    e_k   = y_k - C x_m,k
+    u_k   = -D K_k [e_k - e_0 + Lambda sum_{j<k} e_j dt] - D Pi_k - D sum_{j<k} Y_j phi_hat_j dt   (Eq. 10)
+    Pi_{k+1} = Pi_k + beta_k Sgn(e_k) dt                                                       (Eq. 11)
+    phi_hat_k = Proj(Gamma (Y_k^T e_k - sum_{1<=j<=k} (Y_j - Y_{j-1})^T e_j
+                             + sum_{j<k} Y_j^T Lambda e_j dt))                                  (Eq. 13)
+
+The sum of (Y_j - Y_{j-1})^T e_j is the exact discrete form of int dY^T/dt e. Y_k's U-columns use
+phi_hat_{k-1} (Eq. 9 would otherwise be an algebraic loop through phi_hat_k); see `controller.regressor`.
+With `gains.self_tune`, K_k and beta_k follow Eqs. (37)-(38) with the same left-rectangle sums:
+beta_i = beta_ci + |e_i| - |e_i(0)| + Lambda_i sum |e_i| dt, K_i = k_ci + e_i^2/2 - e_i(0)^2/2 +
+Lambda_i sum e_i^2 dt, and K_k multiplies the bracket of Eq. (10) directly. The robust-only variant
+(`adaptive=False`, Table 3 first row) has phi_hat = 0 and skips the regressor.
+
+The controller knows only what the paper lets it know: C, the signs D, the reference model and the gains.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller.projection import project_ball
+from controller.reference import ReferenceModel, ReferencePropagator
+from controller.regressor import Regressor
+
+PAPER_PHI_BOUND = 1.0e4
+"""Projection radius for the paper's gains: a choice (the paper gives none), generous against the true
+||phi|| of a plant with |CB| entries ~0.1-10 and A_m entries up to 600 (Theta = M C [A - A_m, -B_m])."""
+
+
+def _positive_vector(name: str, value) -> np.ndarray:
+    arr = np.array(value, dtype=float)
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"{name} must be a non-empty 1-D vector, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
+        raise ValueError(f"{name} entries must be finite and > 0, got {arr}")
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class RiseGains:
+    """Gains of Eqs. (10)-(13): diagonal K, beta, Lambda as vectors (one entry per output), scalar Gamma.
+
+    `Gamma` multiplies the identity of the p-dimensional parameter space; `phi_bound` is the projection
+    radius (||phi_hat|| <= phi_bound). With `self_tune`, K and beta are the constants k_c, beta_c of
+    Eqs. (37)-(38).
+    """
+
+    K: np.ndarray
+    beta: np.ndarray
+    Lambda: np.ndarray
+    Gamma: float
+    phi_bound: float
+    self_tune: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("K", "beta", "Lambda"):
+            object.__setattr__(self, name, _positive_vector(name, getattr(self, name)))
+        if not (self.K.shape == self.beta.shape == self.Lambda.shape):
+            raise ValueError(f"K, beta, Lambda must have one length, got {self.K.size}, "
+                             f"{self.beta.size}, {self.Lambda.size}")
+        for name in ("Gamma", "phi_bound"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if not isinstance(self.self_tune, bool):
+            raise ValueError(f"self_tune must be a bool, got {self.self_tune!r}")
+
+    @classmethod
+    def paper(cls) -> RiseGains:
+        """Eq. (44): beta = diag(72.4, 81, 79.6, 80.8), K = diag(300, 300.03, 300, 300.1), Lambda = 2 I,
+        Gamma = 2 (the paper's 2 I was in its 300-parameter space; here it is 2 I in our 54)."""
+        return cls(K=(300.0, 300.03, 300.0, 300.1), beta=(72.4, 81.0, 79.6, 80.8),
+                   Lambda=(2.0, 2.0, 2.0, 2.0), Gamma=2.0, phi_bound=PAPER_PHI_BOUND)
+
+
+@dataclass(frozen=True, eq=False, slots=True)
+class RiseState:
+    """Everything the law remembers, at the start of tick `k`. Sums are over ticks j < k unless noted.
+
+    - `x_m` (n): reference state at tick k; `u_m`, `u_m_rate` (m): u_m(t_k) and du_m/dt(t_k).
+    - `e0` (m): e(0). `e_int` (m): sum e_j dt. `Pi` (m): the filter of Eq. (11).
+    - `y_phi_int` (m): sum Y_j phi_hat_j dt. `Y_prev` (m x p): Y_{k-1} (None before the first tick).
+    - `y_rate_e_sum` (p): sum_{1<=j<k} (Y_j - Y_{j-1})^T e_j. `y_lambda_e_int` (p): sum Y_j^T Lambda e_j dt.
+    - `phi_hat` (p): the latest estimate, phi_hat_{k-1} (zeros before the first tick).
+    - `abs_e_int`, `sq_e_int` (m): sum |e_j| dt, sum e_j^2 dt (Eqs. 37-38).
+    - `gains`: the gains in use; replace between ticks with `dataclasses.replace(state, gains=...)`.
+    - `K`, `beta` (m): the gains in effect at the last tick (self-tuned or constant).
+    """
+
+    k: int
+    x_m: np.ndarray
+    u_m: np.ndarray
+    u_m_rate: np.ndarray
+    e0: np.ndarray
+    e_int: np.ndarray
+    Pi: np.ndarray
+    y_phi_int: np.ndarray
+    Y_prev: np.ndarray | None
+    y_rate_e_sum: np.ndarray
+    y_lambda_e_int: np.ndarray
+    phi_hat: np.ndarray
+    abs_e_int: np.ndarray
+    sq_e_int: np.ndarray
+    gains: RiseGains
+    K: np.ndarray
+    beta: np.ndarray
+
+
+class RiseController:
+    """The law of Eqs. (10)-(13) at a fixed period `dt_s` (s). Knows C, D (diagonal +-1) and the reference."""
+
+    def __init__(self, C: np.ndarray, D: np.ndarray, reference: ReferenceModel, dt_s: float,
+                 adaptive: bool = True) -> None:
+        C = np.array(C, dtype=float)
+        D = np.array(D, dtype=float)
+        m, n = reference.n_outputs, reference.n_states
+        if C.shape != (m, n):
+            raise ValueError(f"C must be ({m}, {n}) to match the reference model, got {C.shape}")
+        if not np.array_equal(C, reference.C):
+            raise ValueError("C must be the reference model's C (Eq. 2 uses the same output matrix)")
+        if D.shape != (m, m):
+            raise ValueError(f"D must be ({m}, {m}), got {D.shape}")
+        d = np.diag(D).copy()
+        if not np.array_equal(D, np.diag(d)) or not np.all(np.abs(d) == 1.0):
+            raise ValueError(f"D must be diagonal with entries +-1, got\n{D}")
+        if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and dt_s > 0.0):
+            raise ValueError(f"dt_s must be a finite number > 0, got {dt_s!r}")
+        self.C = C
+        self.d = d
+        self.reference = reference
+        self.dt_s = float(dt_s)
+        self.adaptive = bool(adaptive)
+        self.m, self.n = m, n
+        self.regressor = Regressor(d, n)
+        self._neg_d = -d
+        # One matrix-vector product gives x_m,k+1 and w_k = [dx_m/dt; du_m/dt] from
+        # v = [x_m; u_m,k; du_m,k; u_m,k+1; du_m,k+1].
+        prop = ReferencePropagator(reference, self.dt_s).matrix
+        signals = np.zeros((n + m, n + 4 * m))
+        signals[:n, :n] = reference.A_m
+        signals[:n, n:n + m] = reference.B_m
+        signals[n:, n + m:n + 2 * m] = np.eye(m)
+        self._step_matrix = np.vstack((prop, signals))
+        self._step_matrix.flags.writeable = False
+
+    def validate_gains(self, gains: RiseGains) -> None:
+        """Raise ValueError unless `gains` has one entry per output."""
+        if gains.K.shape != (self.m,):
+            raise ValueError(f"gains must have {self.m} entries per vector, got {gains.K.size}")
+
+    def initial_state(self, y0: np.ndarray, gains: RiseGains, x_m0: np.ndarray | None = None) -> RiseState:
+        """State at tick 0 with e(0) = y0 - C x_m0 (x_m0 defaults to zeros)."""
+        self.validate_gains(gains)
+        y0 = np.array(y0, dtype=float)
+        if y0.shape != (self.m,):
+            raise ValueError(f"y0 must have shape ({self.m},), got {y0.shape}")
+        x_m0 = np.zeros(self.n) if x_m0 is None else np.array(x_m0, dtype=float)
+        if x_m0.shape != (self.n,):
+            raise ValueError(f"x_m0 must have shape ({self.n},), got {x_m0.shape}")
+        zm, zp = np.zeros(self.m), np.zeros(self.regressor.p)
+        return RiseState(
+            k=0, x_m=x_m0, u_m=self.reference.u_m(0.0), u_m_rate=self.reference.u_m_rate(0.0),
+            e0=y0 - self.C @ x_m0, e_int=zm, Pi=zm, y_phi_int=zm, Y_prev=None, y_rate_e_sum=zp,
+            y_lambda_e_int=zp, phi_hat=zp, abs_e_int=zm, sq_e_int=zm, gains=gains,
+            K=gains.K, beta=gains.beta)
+
+    def step(self, state: RiseState, y_meas: np.ndarray) -> tuple[np.ndarray, RiseState]:
+        """One tick: u_k from y_meas (the measured output at t = k dt_s) and the state at tick k."""
+        if y_meas.shape != (self.m,):
+            raise ValueError(f"y_meas must have shape ({self.m},), got {y_meas.shape}")
+        g = state.gains
+        self.validate_gains(g)
+        dt = self.dt_s
+        e = y_meas - self.C @ state.x_m
+        e0 = state.e0
+        lam = g.Lambda
+        abs_e = np.abs(e)
+        sq_e = e * e
+        if g.self_tune:
+            K = g.K + 0.5 * (sq_e - e0 * e0) + lam * state.sq_e_int
+            beta = g.beta + (abs_e - np.abs(e0)) + lam * state.abs_e_int
+        else:
+            K, beta = g.K, g.beta
+
+        t_next = (state.k + 1) * dt
+        u_next = self.reference.u_m(t_next)
+        u_rate_next = self.reference.u_m_rate(t_next)
+        out = self._step_matrix @ np.concatenate((state.x_m, state.u_m, state.u_m_rate, u_next, u_rate_next))
+        x_m_next = out[:self.n]
+
+        u = self._neg_d * (K * (e - e0 + lam * state.e_int) + state.Pi + state.y_phi_int)
+
+        if self.adaptive:
+            reg = self.regressor
+            w = out[self.n:]
+            Y = reg.matrix(w, reg.estimate_output(w, state.phi_hat))
+            y_rate_e_sum = state.y_rate_e_sum
+            if state.Y_prev is not None:
+                y_rate_e_sum = y_rate_e_sum + (Y - state.Y_prev).T @ e
+            phi_hat = project_ball(g.Gamma * (Y.T @ e - y_rate_e_sum + state.y_lambda_e_int), g.phi_bound)
+            y_lambda_e_int = state.y_lambda_e_int + Y.T @ (lam * e * dt)
+            y_phi_int = state.y_phi_int + (Y @ phi_hat) * dt
+        else:
+            Y, y_rate_e_sum, y_lambda_e_int = None, state.y_rate_e_sum, state.y_lambda_e_int
+            phi_hat, y_phi_int = state.phi_hat, state.y_phi_int
+
+        next_state = RiseState(
+            k=state.k + 1, x_m=x_m_next, u_m=u_next, u_m_rate=u_rate_next, e0=e0,
+            e_int=state.e_int + e * dt, Pi=state.Pi + beta * np.sign(e) * dt, y_phi_int=y_phi_int,
+            Y_prev=Y, y_rate_e_sum=y_rate_e_sum, y_lambda_e_int=y_lambda_e_int, phi_hat=phi_hat,
+            abs_e_int=state.abs_e_int + abs_e * dt, sq_e_int=state.sq_e_int + sq_e * dt, gains=g,
+            K=K, beta=beta)
+        return u, next_state
+
+    def reference_output(self, state: RiseState) -> np.ndarray:
+        """y_m = C x_m at the state's tick."""
+        return self.C @ state.x_m
+
+    @staticmethod
+    def phi_norm(state: RiseState) -> float:
+        """||phi_hat|| of the latest estimate."""
+        return math.sqrt(float(state.phi_hat @ state.phi_hat))
