@@ -1,0 +1,229 @@
+"""The JSBSim adapter: the only module that knows feet, knots, slugs and pounds.
+
+Everything it hands out is SI. Control vector slots (absolute, not perturbations):
+`u_si = [elevator_rad, thrust_n, aileron_rad, rudder_rad]`; positive elevator is trailing edge down
+(nose down), positive aileron rolls right, positive rudder yaws right.
+Paper state slots (perturbations from trim): `x = [v, alpha, q, theta, beta, p, r, phi]` in
+m/s, rad, rad/s, rad, rad, rad/s, rad/s, rad, where v is airspeed minus the trim airspeed.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import jsbsim
+import numpy as np
+
+from cosim.errors import SimulationError, UsageError
+
+M_PER_FT = 0.3048
+N_PER_LBF = 4.4482216152605
+KG_PER_SLUG = 14.5939029372
+ROOT_DIR = Path(__file__).resolve().parents[1]
+AIRCRAFT_DIR = ROOT_DIR / "aircraft"
+KNOWN_AIRCRAFT: tuple[str, ...] = tuple(
+    sorted(d.name for d in AIRCRAFT_DIR.iterdir() if (d / f"{d.name}.xml").is_file())
+)
+
+SURFACE_LIMIT_RAD = np.deg2rad(25.0)  # the FCS gain of every surface channel (aircraft XML)
+THRUST_MAX_N = 40.0                   # full-throttle thrust of the direct-thrust motor (aircraft XML)
+TURBULENCE_LEVELS = {
+    # MIL-F-8785C via JSBSim's Milspec model: (wind speed at 20 ft in kt, probability-of-exceedance index)
+    "light": (15.0, 3),
+    "moderate": (30.0, 4),
+    "severe": (45.0, 6),
+}
+TURB_TYPE_MILSPEC = 3
+
+_CONTROL_CMDS = ("fcs/elevator-cmd-norm", "fcs/throttle-cmd-norm", "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm")
+_TRIM_CMDS = ("fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm", "fcs/yaw-trim-cmd-norm")
+_CONTROL_POS = ("fcs/elevator-pos-rad", "fcs/throttle-pos-norm", "fcs/left-aileron-pos-rad", "fcs/rudder-pos-rad")
+_CMD_PER_SI = np.array([1.0 / SURFACE_LIMIT_RAD, 1.0 / THRUST_MAX_N, 1.0 / SURFACE_LIMIT_RAD, 1.0 / SURFACE_LIMIT_RAD])
+_RESIDUALS = (
+    # name, JSBSim property, SI per JSBSim unit
+    ("udot_mps2", "accelerations/udot-ft_sec2", M_PER_FT),
+    ("vdot_mps2", "accelerations/vdot-ft_sec2", M_PER_FT),
+    ("wdot_mps2", "accelerations/wdot-ft_sec2", M_PER_FT),
+    ("pdot_rps2", "accelerations/pdot-rad_sec2", 1.0),
+    ("qdot_rps2", "accelerations/qdot-rad_sec2", 1.0),
+    ("rdot_rps2", "accelerations/rdot-rad_sec2", 1.0),
+)
+_TRIM_TOLERANCE = {"udot_mps2": 1e-3, "vdot_mps2": 1e-3, "wdot_mps2": 1e-3,
+                   "pdot_rps2": 1e-4, "qdot_rps2": 1e-4, "rdot_rps2": 1e-4}
+"""Residual limits a trim must meet (JSBSim's own trim targets are 1e-3 ft/s^2 and 1e-4 rad/s^2)."""
+
+_SAMPLED = (
+    "velocities/vt-fps", "aero/alpha-rad", "aero/beta-rad",
+    "velocities/p-rad_sec", "velocities/q-rad_sec", "velocities/r-rad_sec",
+    "attitude/phi-rad", "attitude/theta-rad", "attitude/psi-rad",
+    "position/h-sl-ft", "position/lat-geod-deg", "position/long-gc-deg",
+    "velocities/v-north-fps", "velocities/v-east-fps", "velocities/v-down-fps",
+    "forces/fbx-total-lbs", "forces/fby-total-lbs", "forces/fbz-total-lbs", "inertia/mass-slugs",
+    "atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps", "atmosphere/total-wind-down-fps",
+    "propulsion/engine/thrust-lbs",
+)
+
+
+@dataclass(frozen=True)
+class TrimPoint:
+    """A trimmed steady level flight. `u_si` = absolute `[elevator_rad, thrust_n, aileron_rad, rudder_rad]`;
+    `residuals` = body accelerations left by the trim, SI, keyed udot_mps2 ... rdot_rps2."""
+
+    airspeed_mps: float
+    altitude_m: float
+    alpha_rad: float
+    theta_rad: float
+    u_si: np.ndarray
+    residuals: dict[str, float]
+
+
+@dataclass(frozen=True)
+class FlightSample:
+    """One SI snapshot. Rates are body rates; `accel_body_mps2` is the specific force an IMU at the CG reads
+    (body x, y, z); `velocity_ned_mps` and `wind_ned_mps` are north, east, down; altitude above sea level
+    (flat ground at 0 m)."""
+
+    airspeed_mps: float
+    alpha_rad: float
+    beta_rad: float
+    p_rps: float
+    q_rps: float
+    r_rps: float
+    roll_rad: float
+    pitch_rad: float
+    yaw_rad: float
+    altitude_m: float
+    lat_deg: float
+    lon_deg: float
+    velocity_ned_mps: np.ndarray
+    accel_body_mps2: np.ndarray
+    wind_ned_mps: np.ndarray
+    thrust_n: float
+
+
+class JSBSimFDM:
+    """One JSBSim aircraft, stepped at `fdm_rate_hz`, read and commanded in SI."""
+
+    U_MIN_SI = np.array([-SURFACE_LIMIT_RAD, 0.0, -SURFACE_LIMIT_RAD, -SURFACE_LIMIT_RAD])
+    U_MAX_SI = np.array([SURFACE_LIMIT_RAD, THRUST_MAX_N, SURFACE_LIMIT_RAD, SURFACE_LIMIT_RAD])
+
+    def __init__(self, aircraft: str = "osprey", fdm_rate_hz: float = 1000.0):
+        if aircraft not in KNOWN_AIRCRAFT:
+            raise UsageError(f"unknown aircraft {aircraft!r}; known: {', '.join(KNOWN_AIRCRAFT)}")
+        if not fdm_rate_hz > 0.0:
+            raise UsageError(f"fdm rate must be positive, got {fdm_rate_hz} Hz")
+        self.aircraft = aircraft
+        self._dt_s = 1.0 / fdm_rate_hz
+        jsbsim.FGJSBBase().debug_lvl = 0
+        self._fdm = jsbsim.FGFDMExec(str(ROOT_DIR), None)
+        self._fdm.set_debug_level(0)
+        self._fdm.set_engine_path(f"aircraft/{aircraft}")
+        self._fdm.set_systems_path(f"aircraft/{aircraft}")
+        if not self._fdm.load_model(aircraft):
+            raise SimulationError(f"JSBSim could not load aircraft {aircraft!r}")
+        self._fdm.set_dt(self._dt_s)
+        manager = self._fdm.get_property_manager()
+        self._nodes = {name: manager.get_node(name, True) for name in
+                       (*_SAMPLED, *_CONTROL_CMDS, *_TRIM_CMDS, *_CONTROL_POS)}
+        self._sampled = [self._nodes[name] for name in _SAMPLED]
+        self._cmd_nodes = [self._nodes[name] for name in _CONTROL_CMDS]
+        self._wind_nodes = [manager.get_node(f"atmosphere/wind-{axis}-fps", True) for axis in ("north", "east", "down")]
+        self._fdm.load_ic("reset00", True)
+        self._fdm.run_ic()
+
+    @property
+    def dt_s(self) -> float:
+        """The FDM step, s."""
+        return self._dt_s
+
+    @property
+    def jsbsim(self) -> jsbsim.FGFDMExec:
+        """The underlying JSBSim instance (for linearisation; its units are JSBSim's)."""
+        return self._fdm
+
+    def restore_dt(self) -> None:
+        """Set JSBSim's dt back to this FDM's rate (FGLinearization leaves it at 0)."""
+        self._fdm.set_dt(self._dt_s)
+
+    def trim(self, airspeed_mps: float = 25.0, altitude_m: float = 60.0) -> TrimPoint:
+        """Full steady-level trim; raises SimulationError naming the worst residual if it does not converge."""
+        fdm = self._fdm
+        fdm["ic/h-sl-ft"] = altitude_m / M_PER_FT
+        fdm["ic/vt-fps"] = airspeed_mps / M_PER_FT
+        fdm["ic/gamma-deg"] = 0.0
+        fdm["ic/phi-rad"] = 0.0
+        fdm["ic/beta-rad"] = 0.0
+        for name in (*_CONTROL_CMDS, *_TRIM_CMDS):
+            fdm[name] = 0.0
+        fdm["fcs/throttle-cmd-norm"] = 0.3
+        fdm.run_ic()
+        fdm["propulsion/set-running"] = -1
+        fdm.run_ic()
+        failure = None
+        try:
+            fdm["simulation/do_simple_trim"] = 1
+        except jsbsim.TrimFailureError as exc:
+            failure = str(exc)
+        residuals = self._residuals()
+        worst = max(residuals, key=lambda k: abs(residuals[k]) / _TRIM_TOLERANCE[k])
+        if failure is not None or abs(residuals[worst]) > _TRIM_TOLERANCE[worst]:
+            raise SimulationError(
+                f"trim at {airspeed_mps} m/s, {altitude_m} m did not converge: {worst} = {residuals[worst]:.3g}"
+                f" (limit {_TRIM_TOLERANCE[worst]:g})")
+        u_si = np.array([fdm[name] for name in _CONTROL_POS]) * np.array([1.0, THRUST_MAX_N, 1.0, 1.0])
+        self.set_controls_si(u_si)
+        for name in _TRIM_CMDS:
+            fdm[name] = 0.0
+        return TrimPoint(airspeed_mps=fdm["velocities/vt-fps"] * M_PER_FT, altitude_m=fdm["position/h-sl-ft"] * M_PER_FT,
+                         alpha_rad=fdm["aero/alpha-rad"], theta_rad=fdm["attitude/theta-rad"],
+                         u_si=u_si, residuals=residuals)
+
+    def _residuals(self) -> dict[str, float]:
+        return {name: self._fdm[prop] * scale for name, prop, scale in _RESIDUALS}
+
+    def set_controls_si(self, u_si: np.ndarray) -> None:
+        """Absolute `[elevator_rad, thrust_n, aileron_rad, rudder_rad]` from the next step; the caller clips."""
+        for node, value in zip(self._cmd_nodes, np.asarray(u_si, dtype=float) * _CMD_PER_SI):
+            node.set_double_value(float(value))
+
+    def set_wind_ned_mps(self, wind_ned_mps) -> None:
+        """Steady wind (north, east, down; a downdraft is +down), m/s, applied from the next step."""
+        for node, value in zip(self._wind_nodes, np.asarray(wind_ned_mps, dtype=float)):
+            node.set_double_value(float(value) / M_PER_FT)
+
+    def set_turbulence(self, level: str | None, seed: int) -> None:
+        """None (off) or 'light'/'moderate'/'severe' MIL-F-8785C turbulence; `seed` makes runs repeat."""
+        fdm = self._fdm
+        fdm["simulation/randomseed"] = int(seed)
+        if level is None:
+            fdm["atmosphere/turb-type"] = 0
+            return
+        if level not in TURBULENCE_LEVELS:
+            raise UsageError(f"unknown turbulence level {level!r}; known: None, {', '.join(TURBULENCE_LEVELS)}")
+        windspeed_kt, severity = TURBULENCE_LEVELS[level]
+        fdm["atmosphere/turb-type"] = TURB_TYPE_MILSPEC
+        fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = windspeed_kt * 1852.0 / 3600.0 / M_PER_FT
+        fdm["atmosphere/turbulence/milspec/severity"] = severity
+
+    def step(self) -> None:
+        """Advance one FDM step of `dt_s`."""
+        if not self._fdm.run():
+            raise SimulationError("JSBSim stopped")
+
+    def sample(self) -> FlightSample:
+        """The current state in SI."""
+        (vt, alpha, beta, p, q, r, phi, theta, psi, h, lat, lon, vn, ve, vd, fx, fy, fz, mass,
+         wn, we, wd, thrust) = (node.get_double_value() for node in self._sampled)
+        accel_scale = N_PER_LBF / (mass * KG_PER_SLUG)
+        return FlightSample(
+            airspeed_mps=vt * M_PER_FT, alpha_rad=alpha, beta_rad=beta, p_rps=p, q_rps=q, r_rps=r,
+            roll_rad=phi, pitch_rad=theta, yaw_rad=psi, altitude_m=h * M_PER_FT, lat_deg=lat, lon_deg=lon,
+            velocity_ned_mps=np.array([vn, ve, vd]) * M_PER_FT,
+            accel_body_mps2=np.array([fx, fy, fz]) * accel_scale,
+            wind_ned_mps=np.array([wn, we, wd]) * M_PER_FT,
+            thrust_n=thrust * N_PER_LBF)
+
+    def paper_state(self, trim: TrimPoint) -> np.ndarray:
+        """`[v, alpha, q, theta, beta, p, r, phi]` perturbation from `trim` (m/s, rad, rad/s, rad, ...)."""
+        s = self.sample()
+        return np.array([s.airspeed_mps - trim.airspeed_mps, s.alpha_rad - trim.alpha_rad, s.q_rps,
+                         s.pitch_rad - trim.theta_rad, s.beta_rad, s.p_rps, s.r_rps, s.roll_rad])
