@@ -14,6 +14,7 @@ a run as fast as possible (each `send_columns` costs ~0.1 ms, so big chunks keep
 from __future__ import annotations
 
 import math
+import os
 import shlex
 import shutil
 import socket
@@ -75,10 +76,14 @@ def parse_rerun_target(text: str) -> RerunTarget:
 
 def default_rerun_target(environ: Mapping[str, str]) -> RerunTarget:
     """Spawn a viewer when `environ` names a display and a viewer binary exists, else save `flight.rrd`."""
-    has_display = bool(environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY"))
-    if has_display and find_viewer() is not None:
+    if has_display(environ) and find_viewer() is not None:
         return RerunTarget("spawn")
     return RerunTarget("save")
+
+
+def has_display(environ: Mapping[str, str]) -> bool:
+    """True when `environ` names an X11 or Wayland display a viewer window can open on."""
+    return bool(environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY"))
 
 
 def find_viewer() -> Path | None:
@@ -260,8 +265,9 @@ class RerunSink:
         url = self.target.url
         if kind == "spawn":
             viewer = find_viewer()
-            if viewer is None:
-                _warn("no rerun viewer binary found; not logging to rerun (use --rerun save=PATH)")
+            if viewer is None or not has_display(os.environ):
+                why = "no display" if viewer else "no rerun viewer binary found"
+                _warn(f"{why}; not logging to rerun (use --rerun save=PATH)")
                 return None
             url = DEFAULT_URL
             rr.spawn(port=_port_of(url), connect=False, executable_path=str(viewer), recording=rec)
