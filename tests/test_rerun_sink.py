@@ -142,7 +142,9 @@ def test_parse_rerun_target_accepts_each_form():
     assert parse_rerun_target("save=out/run 1.rrd") == RerunTarget("save", path=Path("out/run 1.rrd"))
 
 
-@pytest.mark.parametrize("text", ["", "spawn=now", "save=", "connect=http://x:1/proxy", "connect=rerun+http://h:x", "rrd"])
+@pytest.mark.parametrize(
+    "text", ["", "spawn=now", "save=", "connect=http://x:1/proxy", "connect=rerun+http://h:x", "rrd"]
+)
 def test_parse_rerun_target_rejects_bad_text_in_one_line(text):
     with pytest.raises(UsageError) as err:
         parse_rerun_target(text)

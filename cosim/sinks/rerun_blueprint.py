@@ -51,7 +51,8 @@ _CHANNEL_COLORS = [_BLUE, _ORANGE, (44, 160, 44), (148, 103, 189)]
 def log_static_styles(rec: rr.RecordingStream) -> None:
     """Series names and colours, the world frame convention and the aircraft's shape (all static)."""
     for (name, _), path in zip(OUTPUT_LABELS, OUTPUT_PATHS):
-        rec.log(path, rr.SeriesLines(names=[name, f"{name}_ref"], colors=[_BLUE, _ORANGE], widths=[2.0, 1.5]), static=True)
+        lines = rr.SeriesLines(names=[name, f"{name}_ref"], colors=[_BLUE, _ORANGE], widths=[2.0, 1.5])
+        rec.log(path, lines, static=True)
     channels = [name for name, _ in OUTPUT_LABELS]
     rec.log(ERRORS_PATH, rr.SeriesLines(names=[f"e_{c}" for c in channels], colors=_CHANNEL_COLORS), static=True)
     for (name, _), path in zip(INPUT_LABELS, INPUT_PATHS):
@@ -82,7 +83,8 @@ def log_static_styles(rec: rr.RecordingStream) -> None:
         ),
         static=True,
     )
-    rec.log(FLIGHT_PATH_PATH, rr.LineStrips3D.from_fields(colors=[_ORANGE], radii=[rr.Radius.ui_points(1.5)]), static=True)
+    path_style = rr.LineStrips3D.from_fields(colors=[_ORANGE], radii=[rr.Radius.ui_points(1.5)])
+    rec.log(FLIGHT_PATH_PATH, path_style, static=True)
 
 
 def build_blueprint() -> rrb.Blueprint:
