@@ -1,0 +1,356 @@
+"""MavlinkSink against a real MAVLink peer on loopback (a pymavlink `udpin:` ground station on a free port).
+
+The sink is driven by synthetic ticks; nothing leaves 127.0.0.1.
+"""
+
+from __future__ import annotations
+
+import math
+import select
+import time
+
+import numpy as np
+import pytest
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink2
+
+from cosim.errors import UsageError
+from cosim.observer import Outcome, RunInfo, Tick
+from cosim.sinks.mavlink_sink import ERROR_NAMES, STREAM_RATES_HZ, MavlinkSink, parse_mavlink_url
+
+GAIN_NAMES = [f"{p}_{i}" for p in ("K", "BETA", "LAMBDA") for i in range(1, 5)] + ["GAMMA"]
+GCS_SYSTEM, GCS_COMPONENT = 255, 190
+HOME_ALT_M = 100.0
+
+
+class FakeGains:
+    """A GainTable that validates like the loop's (finite and positive) and records every request."""
+
+    def __init__(self):
+        self.values = {name: 1.0 + i for i, name in enumerate(GAIN_NAMES)}
+        self.requests: list[tuple[str, float]] = []
+
+    def names(self) -> list[str]:
+        return list(self.values)
+
+    def get(self, name: str) -> float:
+        return self.values[name]
+
+    def request(self, name: str, value: float) -> float:
+        self.requests.append((name, value))
+        if math.isfinite(value) and value > 0:
+            self.values[name] = value
+        return self.values[name]
+
+
+class GroundStation:
+    """A `udpin:` peer: records every message it receives with its arrival (wall) time."""
+
+    def __init__(self):
+        self.link = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=GCS_SYSTEM,
+                                               source_component=GCS_COMPONENT)
+        self.codec = mavlink2.MAVLink(self.link, srcSystem=GCS_SYSTEM, srcComponent=GCS_COMPONENT)
+        self.codec.robust_parsing = True
+        self.received: list[tuple[float, object]] = []
+        self.first_bytes: set[int] = set()
+
+    @property
+    def url(self) -> str:
+        return "udpout:127.0.0.1:%d" % self.link.port.getsockname()[1]
+
+    @property
+    def sink_address(self) -> tuple[str, int]:
+        (address,) = self.link.clients
+        return address
+
+    def receive(self, until_wall_s: float) -> None:
+        """Receive until `until_wall_s` (at least one non-blocking pass)."""
+        while True:
+            wait_s = max(0.0, until_wall_s - time.perf_counter())
+            if not select.select([self.link.port], [], [], wait_s)[0]:
+                if time.perf_counter() >= until_wall_s:
+                    return
+                continue
+            data = self.link.recv()
+            self.first_bytes.add(data[0])
+            now = time.perf_counter()
+            self.received.extend((now, m) for m in self.codec.parse_buffer(data) or [])
+
+    def send(self, message) -> None:
+        self.codec.send(message)
+
+    def of_type(self, kind: str) -> list:
+        return [m for _, m in self.received if m.get_type() == kind]
+
+    def close(self) -> None:
+        self.link.close()
+
+
+@pytest.fixture
+def gcs():
+    station = GroundStation()
+    yield station
+    station.close()
+
+
+def run_info(gains, control_dt_s: float, n_ticks: int) -> RunInfo:
+    return RunInfo(plant="synthetic", duration_s=n_ticks * control_dt_s, control_dt_s=control_dt_s,
+                   fdm_dt_s=control_dt_s, n_ticks=n_ticks, u_min=-np.ones(4), u_max=np.ones(4), gains=gains,
+                   realtime=True, home_lat_deg=45.0, home_lon_deg=7.0, home_alt_m=HOME_ALT_M)
+
+
+def synthetic_tick(tick: Tick, k: int, dt_s: float) -> Tick:
+    """Fill the reused `tick` with a smooth made-up state at tick `k`."""
+    t = k * dt_s
+    tick.k, tick.t_s = k, t
+    tick.roll_rad, tick.pitch_rad, tick.yaw_rad = 0.3 * math.sin(t), 0.05 + 0.01 * t, 1.0 + 0.1 * t
+    tick.altitude_m = HOME_ALT_M + 12.3456 * math.sin(0.7 * t) + 0.0004 * k
+    tick.lat_deg, tick.lon_deg = 45.0 + 1e-5 * t, 7.0 - 2e-5 * t
+    tick.velocity_ned_mps[:] = (24.0, 1.5 * math.cos(t), -0.5)
+    tick.rates_body_rps[:] = (0.01 * k % 0.3, -0.02, 0.03)
+    tick.accel_body_mps2[:] = (0.1, 0.2, -9.81)
+    tick.e[:] = (1e-3 * k, -2e-3, 3e-3, -4e-3)
+    tick.airspeed_mps, tick.groundspeed_mps, tick.throttle_frac = 25.0, 24.1, 0.42
+    return tick
+
+
+class Driver:
+    """Feeds synthetic ticks at `dt_s` to a sink it starts; after each tick the peer receives."""
+
+    def __init__(self, sink: MavlinkSink, gcs: GroundStation, gains: FakeGains, dt_s: float = 0.01,
+                 n_ticks: int = 10_000):
+        self.sink, self.gcs, self.dt_s, self.k = sink, gcs, dt_s, 0
+        self.tick = Tick()
+        sink.on_start(run_info(gains, dt_s, n_ticks))
+
+    def step(self, receive_until: float | None = None) -> Tick:
+        """One tick; the peer then receives until `receive_until` (default: 2 ms from now)."""
+        tick = synthetic_tick(self.tick, self.k, self.dt_s)
+        self.sink.on_tick(tick)
+        self.gcs.receive(receive_until if receive_until is not None else time.perf_counter() + 0.002)
+        self.k += 1
+        return tick
+
+    def exchange(self, message, reply_type: str, max_ticks: int = 20) -> list:
+        """Send `message` from the peer and tick until a `reply_type` arrives; returns the new replies."""
+        before = len(self.gcs.of_type(reply_type))
+        self.gcs.send(message)
+        for _ in range(max_ticks):
+            self.step()
+            if len(self.gcs.of_type(reply_type)) > before:
+                break
+        return self.gcs.of_type(reply_type)[before:]
+
+
+@pytest.fixture
+def gains():
+    return FakeGains()
+
+
+@pytest.fixture
+def driver(gcs, gains):
+    """A sink sending to `gcs`, started, after one tick (so the peer knows the sink's address)."""
+    sink = MavlinkSink(gcs.url)
+    drive = Driver(sink, gcs, gains)
+    drive.step()
+    yield drive
+    sink.on_end(Outcome("completed", "", drive.k))
+
+
+def f32(value: float) -> float:
+    """`value` as it travels in a MAVLink float field (IEEE single, round to nearest)."""
+    return float(np.float32(value))
+
+
+# --- the --mavlink value ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("text", ["udpout:127.0.0.1:14550", "udpin:0.0.0.0:14550", "tcp:localhost:5760",
+                                  "tcpin:127.0.0.1:5760", "udpbcast:192.168.1.255:14550"])
+def test_parse_accepts_pymavlink_device_strings(text):
+    assert parse_mavlink_url(text) == text
+
+
+def test_parse_off_means_no_link():
+    assert parse_mavlink_url("off") is None
+
+
+@pytest.mark.parametrize("text", ["", "on", "udpout:127.0.0.1", "udpout:127.0.0.1:0", "udpout:h:70000",
+                                  "serial:/dev/ttyUSB0", "udpout::14550"])
+def test_parse_refuses_other_text_in_one_line(text):
+    with pytest.raises(UsageError) as info:
+        parse_mavlink_url(text)
+    assert "\n" not in str(info.value) and "off" in str(info.value)
+
+
+# --- telemetry ----------------------------------------------------------------------------------------
+
+def test_every_stream_arrives_at_its_documented_rate(gcs, gains):
+    dt_s, n_ticks = 0.01, 300  # 100 Hz ticks paced in real time for 3 s
+    sink = MavlinkSink(gcs.url)
+    drive = Driver(sink, gcs, gains, dt_s, n_ticks)
+    wall0 = time.perf_counter()
+    for k in range(n_ticks):
+        drive.step(receive_until=wall0 + (k + 1) * dt_s)
+    sink.on_end(Outcome("completed", "", n_ticks))
+
+    def rate_hz(times: list[float]) -> float:
+        return (len(times) - 1) / (times[-1] - times[0])
+
+    measured = {kind: rate_hz([t for t, m in gcs.received if m.get_type() == kind])
+                for kind, _ in STREAM_RATES_HZ if kind != "NAMED_VALUE_FLOAT"}
+    for name in ERROR_NAMES:
+        measured[f"NAMED_VALUE_FLOAT {name}"] = rate_hz(
+            [t for t, m in gcs.received if m.get_type() == "NAMED_VALUE_FLOAT" and m.name == name])
+    print("measured rates (Hz):", {kind: round(rate, 2) for kind, rate in measured.items()})
+    nominal = dict(STREAM_RATES_HZ)
+    for kind, rate in measured.items():
+        # The brief's tolerance: each stream within 20 % of its documented rate, as seen by the peer.
+        assert rate == pytest.approx(nominal[kind.split()[0]], rel=0.2), kind
+    assert gcs.first_bytes == {0xFD}  # every datagram is a MAVLink 2 packet
+
+
+def test_heartbeat_says_fixed_wing_generic_active(driver):
+    (heartbeat, *_) = driver.gcs.of_type("HEARTBEAT")
+    assert (heartbeat.type, heartbeat.autopilot, heartbeat.system_status) == (
+        mavlink2.MAV_TYPE_FIXED_WING, mavlink2.MAV_AUTOPILOT_GENERIC, mavlink2.MAV_STATE_ACTIVE)
+    assert (heartbeat.get_srcSystem(), heartbeat.get_srcComponent()) == (1, 1)
+
+
+def test_telemetry_values_match_the_ticks(driver):
+    for _ in range(60):
+        driver.step()
+    dt_s = driver.dt_s
+
+    def tick_at(time_boot_ms: int) -> Tick:
+        return synthetic_tick(Tick(), round(time_boot_ms / 1000.0 / dt_s), dt_s)
+
+    attitudes = driver.gcs.of_type("ATTITUDE")
+    positions = driver.gcs.of_type("GLOBAL_POSITION_INT")
+    assert len(attitudes) >= 30 and len(positions) >= 6  # 60 ticks of 10 ms at 50 Hz and 10 Hz
+    for m in attitudes:
+        tick = tick_at(m.time_boot_ms)
+        # Float fields are IEEE single on the wire: equal to the tick's value rounded to float32.
+        assert (m.roll, m.pitch, m.yaw) == (f32(tick.roll_rad), f32(tick.pitch_rad), f32(tick.yaw_rad))
+        assert m.rollspeed == f32(tick.rates_body_rps[0])
+    for m in positions:
+        tick = tick_at(m.time_boot_ms)
+        # Integer millimetres: rounding leaves at most 0.5 mm; the brief allows 1 mm.
+        assert abs(m.alt - tick.altitude_m * 1000.0) <= 1.0
+        assert abs(m.relative_alt - (tick.altitude_m - HOME_ALT_M) * 1000.0) <= 1.0
+        # 1e-7 deg and cm/s units: rounding leaves at most half a unit.
+        assert abs(m.lat - tick.lat_deg * 1e7) <= 0.5 and abs(m.lon - tick.lon_deg * 1e7) <= 0.5
+        assert np.allclose((m.vx, m.vy, m.vz), tick.velocity_ned_mps * 100.0, atol=0.5, rtol=0)
+        assert abs(m.hdg - math.degrees(tick.yaw_rad) * 100.0) <= 0.5
+    for m in driver.gcs.of_type("NAMED_VALUE_FLOAT"):
+        assert m.value == f32(tick_at(m.time_boot_ms).e[ERROR_NAMES.index(m.name)])
+    for m in driver.gcs.of_type("HIGHRES_IMU"):
+        tick = synthetic_tick(Tick(), round(m.time_usec / 1e6 / dt_s), dt_s)
+        assert (m.xacc, m.yacc, m.zacc) == tuple(f32(a) for a in tick.accel_body_mps2)
+        assert (m.xgyro, m.ygyro, m.zgyro) == tuple(f32(w) for w in tick.rates_body_rps)
+
+
+# --- parameters ---------------------------------------------------------------------------------------
+
+def test_param_request_list_returns_every_gain(driver, gains):
+    driver.exchange(driver.gcs.codec.param_request_list_encode(1, 1), "PARAM_VALUE")
+    for _ in range(3):  # all 13 go out in one tick; let the peer drain them
+        driver.step()
+    values = driver.gcs.of_type("PARAM_VALUE")
+    assert sorted(m.param_index for m in values) == list(range(len(GAIN_NAMES)))
+    for m in values:
+        assert m.param_id == GAIN_NAMES[m.param_index]
+        assert (m.param_count, m.param_type) == (len(GAIN_NAMES), mavlink2.MAV_PARAM_TYPE_REAL32)
+        assert m.param_value == f32(gains.get(m.param_id))
+
+
+def test_param_request_read_by_name_and_by_index(driver, gains):
+    codec = driver.gcs.codec
+    (by_name,) = driver.exchange(codec.param_request_read_encode(1, 1, b"GAMMA", -1), "PARAM_VALUE")
+    (by_index,) = driver.exchange(codec.param_request_read_encode(1, 1, b"", 5), "PARAM_VALUE")
+    assert (by_name.param_id, by_name.param_index, by_name.param_value) == ("GAMMA", 12, gains.get("GAMMA"))
+    assert (by_index.param_id, by_index.param_index) == (GAIN_NAMES[5], 5)
+
+
+def test_param_set_of_a_valid_value_is_requested_and_echoed(driver, gains):
+    message = driver.gcs.codec.param_set_encode(1, 1, b"K_2", 123.5, mavlink2.MAV_PARAM_TYPE_REAL32)
+    (reply,) = driver.exchange(message, "PARAM_VALUE")
+    assert gains.requests == [("K_2", 123.5)]  # 123.5 is exact in float32
+    assert (reply.param_id, reply.param_value, reply.param_index) == ("K_2", 123.5, 1)
+
+
+@pytest.mark.parametrize("bad", [-5.0, math.nan, 0.0])
+def test_param_set_of_an_invalid_value_echoes_the_old_one(driver, gains, bad):
+    old = gains.get("BETA_3")
+    message = driver.gcs.codec.param_set_encode(1, 1, b"BETA_3", bad, mavlink2.MAV_PARAM_TYPE_REAL32)
+    (reply,) = driver.exchange(message, "PARAM_VALUE")
+    ((name, requested),) = gains.requests
+    assert name == "BETA_3" and (requested == bad or (math.isnan(bad) and math.isnan(requested)))
+    assert reply.param_id == "BETA_3" and reply.param_value == old
+
+
+def test_param_set_of_an_unknown_name_gets_no_reply(driver, gains):
+    message = driver.gcs.codec.param_set_encode(1, 1, b"NOT_A_GAIN", 1.0, mavlink2.MAV_PARAM_TYPE_REAL32)
+    assert driver.exchange(message, "PARAM_VALUE", max_ticks=10) == [] and gains.requests == []
+
+
+# --- commands, MAVFTP, missions -----------------------------------------------------------------------
+
+def test_unsupported_command_long_and_int_get_ack_unsupported_to_the_sender(driver):
+    codec = driver.gcs.codec
+    arm = codec.command_long_encode(1, 1, mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+    reposition = codec.command_int_encode(1, 1, 0, mavlink2.MAV_CMD_DO_REPOSITION, 0, 0, 0, 0, 0, 0, 0, 0, 0)
+    for message, command in ((arm, mavlink2.MAV_CMD_COMPONENT_ARM_DISARM),
+                             (reposition, mavlink2.MAV_CMD_DO_REPOSITION)):
+        (ack,) = driver.exchange(message, "COMMAND_ACK")
+        assert (ack.command, ack.result) == (command, mavlink2.MAV_RESULT_UNSUPPORTED)
+        assert (ack.target_system, ack.target_component) == (GCS_SYSTEM, GCS_COMPONENT)
+
+
+def test_a_command_for_another_system_is_not_answered(driver):
+    other = driver.gcs.codec.command_long_encode(42, 1, mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+    assert driver.exchange(other, "COMMAND_ACK", max_ticks=10) == []
+
+
+def test_mavftp_request_gets_a_nak(driver):
+    open_file_ro = [7, 0, 0, 4, 0, 0, 0, 0, 0, 0, 0, 0] + [0] * 239  # seq 7, session 0, OpenFileRO
+    (reply,) = driver.exchange(driver.gcs.codec.file_transfer_protocol_encode(0, 1, 1, open_file_ro),
+                               "FILE_TRANSFER_PROTOCOL")
+    payload = reply.payload
+    # seq + 1, session, opcode NAK (129), size 1, req_opcode OpenFileRO (4), data[0] = UnknownCommand (7)
+    assert (payload[0] | payload[1] << 8, payload[2], payload[3], payload[4], payload[5], payload[12]) == (
+        8, 0, 129, 1, 4, 7)
+    assert (reply.target_system, reply.target_component) == (GCS_SYSTEM, GCS_COMPONENT)
+
+
+def test_mission_request_list_gets_an_empty_mission(driver):
+    (count,) = driver.exchange(driver.gcs.codec.mission_request_list_encode(1, 1), "MISSION_COUNT")
+    assert (count.count, count.target_system) == (0, GCS_SYSTEM)
+
+
+# --- garbage ------------------------------------------------------------------------------------------
+
+def garbage_datagrams(seed: int, n: int) -> list[bytes]:
+    """Random datagrams; a third start with the MAVLink 2 magic, a third with the MAVLink 1 magic."""
+    rng = np.random.default_rng(seed)
+    datagrams = []
+    for i in range(n):
+        data = bytearray(rng.integers(0, 256, size=int(rng.integers(1, 300)), dtype=np.uint8).tobytes())
+        data[0] = (0xFD, 0xFE, data[0])[i % 3]
+        datagrams.append(bytes(data))
+    return datagrams
+
+
+def test_garbage_datagrams_are_ignored(driver, gains):
+    sink = driver.sink
+    attitudes_before = len(driver.gcs.of_type("ATTITUDE"))
+    garbage = garbage_datagrams(seed=0, n=300)
+    for i in range(0, len(garbage), 10):
+        for data in garbage[i:i + 10]:
+            driver.gcs.link.port.sendto(data, driver.gcs.sink_address)
+        driver.step()
+    assert sink.stats.bad_packets > 0
+    assert len(driver.gcs.of_type("ATTITUDE")) - attitudes_before >= 14  # 30 ticks at 50 Hz: telemetry went on
+    # A truncated packet header must not swallow the next datagram.
+    driver.gcs.link.port.sendto(b"\xfd\xff", driver.gcs.sink_address)
+    (reply,) = driver.exchange(driver.gcs.codec.param_request_read_encode(1, 1, b"K_1", -1), "PARAM_VALUE")
+    assert reply.param_value == gains.get("K_1")
