@@ -1,0 +1,142 @@
+"""`cosim fly`: trim, fly the reference manoeuvre under the controller, stream, summarise.
+
+Pacing: `--speed 1` is real time, `--speed 0` as fast as possible. Without `--speed`, the flight runs in
+real time when a live rerun viewer (spawn/connect) or a MAVLink ground station is attached, and as fast as
+possible otherwise. A progress bar runs when not in real time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import os
+import sys
+from pathlib import Path
+
+from cosim import config as cfg
+from cosim.disturbances import DIRECTIONS_NED, GUST_START_S, CosineGust
+from cosim.errors import UsageError
+from cosim.jsonio import write_json
+from cosim import paper_data
+
+SNR_CHANNELS = {"q": 0, "v": 1, "p": 2, "r": 3}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plant", default="jsbsim", help="jsbsim (the stand-in, default) or paper (Eq. 39-42)")
+    p.add_argument("--aircraft", default="osprey", help="JSBSim config under aircraft/ (default osprey)")
+    p.add_argument("--duration", type=float, default=30.0, metavar="S", help="simulated seconds (30)")
+    p.add_argument("--control-rate-hz", type=float, default=cfg.DEFAULT_CONTROL_RATE_HZ)
+    p.add_argument("--fdm-rate-hz", type=float, default=cfg.DEFAULT_FDM_RATE_HZ)
+    p.add_argument("--controller", default="rise-adaptive", help="rise-adaptive (default) or rise")
+    p.add_argument("--self-tune", action="store_true", help="self-tuning K and beta, Eqs. (37)-(38)")
+    p.add_argument("--gust", action="store_true", help="the paper's 1-cos gust (Eq. 42)")
+    p.add_argument("--gust-magnitude-mps", type=float, default=paper_data.GUST_U_DS_MPS)
+    p.add_argument("--gust-length-m", type=float, default=paper_data.GUST_H_M, help="H, gradient distance")
+    p.add_argument("--gust-start-s", type=float, default=GUST_START_S)
+    p.add_argument("--gust-direction", default="down", help="|".join(DIRECTIONS_NED) + " (air motion)")
+    p.add_argument("--turbulence", default=None, help="light|moderate|severe (JSBSim Milspec/Tustin)")
+    p.add_argument("--snr-db", action="append", default=[], metavar="CH=DB",
+                   help="noise SNR on channel q|v|p|r, e.g. v=20 (default) or q=30; inf turns it off")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--speed", type=float, default=None, help="1 real time, 0 as fast as possible")
+    p.add_argument("--rerun", default=None, help="spawn|connect[=URL]|save=PATH|off")
+    p.add_argument("--mavlink", default="udpout:127.0.0.1:14550", help="pymavlink device string, or off")
+    p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the summary as JSON")
+    p.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write PNGs of the traces")
+
+
+def parse_snr(items: list[str]) -> tuple[float, ...]:
+    """`['v=20', 'q=inf']` -> SNRs in dB in `[q, v, p, r]` order, the paper's defaults elsewhere."""
+    snr = list(cfg.PAPER_SNR_DB)
+    for item in items:
+        channel, _, value = item.partition("=")
+        try:
+            snr[SNR_CHANNELS[channel.strip()]] = float(value)
+        except (KeyError, ValueError):
+            raise UsageError(f"--snr-db takes CH=DB with CH one of q, v, p, r and DB a number or inf; got {item!r}")
+        if math.isnan(snr[SNR_CHANNELS[channel.strip()]]):
+            raise UsageError(f"--snr-db {item}: an SNR must be a number of dB or inf, not NaN")
+    return tuple(snr)
+
+
+def config_from_args(args) -> cfg.FlightConfig:
+    gust = CosineGust(args.gust_magnitude_mps, args.gust_length_m, args.gust_start_s,
+                      args.gust_direction) if args.gust else None
+    base = cfg.FlightConfig()
+    return cfg.FlightConfig(
+        plant=args.plant, aircraft=args.aircraft, duration_s=args.duration,
+        control_rate_hz=args.control_rate_hz, fdm_rate_hz=args.fdm_rate_hz, controller=args.controller,
+        gains=dataclasses.replace(base.gains, self_tune=args.self_tune), gust=gust,
+        turbulence=args.turbulence, snr_db=parse_snr(args.snr_db), seed=args.seed,
+        speed=0.0 if args.speed is None else args.speed,
+    ).validate()
+
+
+def build_observers(args, config):
+    """The rerun and MAVLink observers the options ask for, and the pacing they imply."""
+    from cosim.sinks.mavlink_sink import MavlinkSink, parse_mavlink_url
+    from cosim.sinks.rerun_sink import RerunSink, default_rerun_target, parse_rerun_target
+
+    target = parse_rerun_target(args.rerun) if args.rerun else default_rerun_target(os.environ)
+    url = parse_mavlink_url(args.mavlink)
+    observers = [] if target.kind == "off" else [RerunSink(target)]
+    if url is not None:
+        observers.append(MavlinkSink(url))
+    live = target.kind in ("spawn", "connect") or url is not None
+    speed = (1.0 if live else 0.0) if args.speed is None else args.speed
+    return observers, dataclasses.replace(config, speed=speed), target
+
+
+def run(args) -> int:
+    from cosim.flight import fly
+    from cosim.metrics import format_summary, summarize
+
+    config = config_from_args(args)
+    if args.plots is not None and args.plots.exists() and not args.plots.is_dir():
+        raise UsageError(f"--plots {args.plots} exists and is not a folder")
+    observers, config, target = build_observers(args, config)
+    progress = _progress_bar(config) if config.speed == 0 else None
+    result = fly(config, observers, progress=progress and progress.update_to)
+    if progress:
+        progress.close()
+    summary = summarize(result.recording, config, result.wall_s)
+    summary["settings"] = settings_of(config)
+    print(format_summary(summary))
+    if args.json:
+        write_json(args.json, summary)
+        print(f"summary written to {args.json}")
+    if args.plots:
+        from cosim.plots import write_plots
+
+        paths = write_plots(result.recording, args.plots, title=f"cosim fly --plant {config.plant}")
+        print(f"plots written to {args.plots}/ ({', '.join(p.name for p in paths)})")
+    if target.kind == "save":
+        print(f"open the recording with: rerun {target.path}")
+    if result.outcome.status != "completed":
+        print(f"cosim fly: {result.outcome.message}; the data up to then were kept", file=sys.stderr)
+        return 1
+    return 0
+
+
+def settings_of(config: cfg.FlightConfig) -> dict:
+    """The config as plain JSON values."""
+    out = {}
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if dataclasses.is_dataclass(value):
+            value = {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in vars(value).items()}
+        out[f.name] = list(value) if isinstance(value, tuple) else value
+    out["control_dt_s"], out["fdm_dt_s"] = config.control_dt_s, 1.0 / config.fdm_rate_hz
+    return out
+
+
+def _progress_bar(config: cfg.FlightConfig):
+    from tqdm import tqdm
+
+    bar = tqdm(total=config.n_ticks, unit="tick", unit_scale=True, desc=f"fly {config.plant}", leave=False,
+               mininterval=0.5, file=sys.stderr)
+    step = max(1, config.n_ticks // 200)
+    bar.update_to = lambda k: bar.update(step) if (k + 1) % step == 0 else None
+    return bar

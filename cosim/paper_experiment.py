@@ -1,0 +1,97 @@
+"""The paper's Monte Carlo study (Section 5, Tables 1-3), flown on its own linear plant through the bridge.
+
+Choices the paper leaves open, fixed here:
+- Run length 30 s (`DURATION_S`); the steady-state window is the last 10 s (20-30 s).
+- The gust of Eq. (42) starts at t = 10 s in every run; 20 dB noise on the velocity measurement.
+- Initial states: run i draws `x0 ~ U(-X0_SPREAD, +X0_SPREAD)` per slot, from `numpy.random.default_rng(seed + i)`,
+  slots `[v, alpha, q, theta, beta, p, r, phi]`; the noise of run i is seeded with `seed + i` too.
+- Table 1 (average maximum steady-state error) and Table 2 (average RMS error) average, over the runs,
+  the per-run max |e| in the window and the per-run RMS of e, per output; the paper's gains (Eq. 44).
+- Table 3: the mean squared error, over all four outputs, all ticks and all runs, for the five rows
+  (robust beta = 20 I; adaptive beta = 20, 10, 5, 1 I), each with K = 100 I and Lambda = 2 I.
+Errors are measured on the true outputs (the controller sees the noisy ones).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from concurrent.futures import ProcessPoolExecutor
+from typing import Callable
+
+import numpy as np
+
+from controller import RiseGains
+from cosim.config import OUTPUT_NAMES, FlightConfig
+from cosim.disturbances import CosineGust
+from cosim.flight import fly
+from cosim.metrics import steady_state_mask
+
+DURATION_S = 30.0
+X0_SPREAD = np.array([2.0, 0.05, 0.1, 0.05, 0.05, 0.1, 0.1, 0.05])
+"""Half-widths of the uniform initial-state spread: m/s, rad, rad/s, rad, rad, rad/s, rad/s, rad."""
+TABLE3_ROWS = (("robust", 20.0), ("adaptive", 20.0), ("adaptive", 10.0), ("adaptive", 5.0), ("adaptive", 1.0))
+TABLE3_K, TABLE3_LAMBDA = 100.0, 2.0
+
+PAPER_TABLE1 = {"velocity": 3.2e-4, "pitch_rate": 1e-4, "roll_rate": 3.6e-3, "yaw_rate": 1.6e-3}
+PAPER_TABLE2 = {"velocity": 0.830, "pitch_rate": 0.088, "roll_rate": 0.086, "yaw_rate": 0.082}
+PAPER_TABLE3 = (7.1e-2, 5.6e-2, 6.1e-2, 6.4e-2, 6.8e-2)
+
+
+def initial_state(seed: int) -> tuple[float, ...]:
+    return tuple(np.random.default_rng(seed).uniform(-X0_SPREAD, X0_SPREAD))
+
+
+def run_config(base: FlightConfig, run: int, seed: int, controller: str = "rise-adaptive",
+               gains: RiseGains | None = None) -> FlightConfig:
+    return dataclasses.replace(base, plant="paper", controller=controller, gains=gains or base.gains,
+                               x0=initial_state(seed + run), seed=seed + run, gust=CosineGust(),
+                               duration_s=DURATION_S, steady_window_s=10.0, speed=0.0)
+
+
+def table3_gains(beta: float) -> RiseGains:
+    base = RiseGains.paper()
+    return dataclasses.replace(base, K=(TABLE3_K,) * 4, beta=(beta,) * 4, Lambda=(TABLE3_LAMBDA,) * 4)
+
+
+def measure(config: FlightConfig, keep_recording: bool = False) -> dict:
+    """Fly one run; its per-output max steady-state |e|, RMS e and mean e^2, and the trace if asked."""
+    result = fly(config)
+    rec = result.recording
+    e = rec["e"]
+    window = steady_state_mask(rec["t_s"], config)
+    out = {"status": result.outcome.status, "message": result.outcome.message, "wall_s": result.wall_s,
+           "max_ss": np.max(np.abs(e[window]), axis=0) if window.any() else np.full(4, np.nan),
+           "rms": np.sqrt(np.mean(e ** 2, axis=0)), "mse": float(np.mean(e ** 2))}
+    if keep_recording:
+        out["recording"] = rec
+    return out
+
+
+def run_study(base: FlightConfig, runs: int, seed: int, workers: int,
+              progress: Callable[[], None] = lambda: None) -> dict:
+    """All runs of Tables 1-3, spread over `workers` processes; results in a JSON-ready dict."""
+    jobs = [run_config(base, i, seed) for i in range(runs)]
+    for controller, beta in TABLE3_ROWS:
+        name = "rise-adaptive" if controller == "adaptive" else "rise"
+        jobs += [run_config(base, i, seed, name, table3_gains(beta)) for i in range(runs)]
+    results = []
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for r in pool.map(measure, jobs, [i == 0 for i in range(len(jobs))]):
+            results.append(r)
+            progress()
+    failed = [(job, r) for job, r in zip(jobs, results) if r["status"] != "completed"]
+    main = results[:runs]
+    table1 = dict(zip(OUTPUT_NAMES, np.mean([r["max_ss"] for r in main], axis=0).tolist()))
+    table2 = dict(zip(OUTPUT_NAMES, np.mean([r["rms"] for r in main], axis=0).tolist()))
+    table3 = []
+    for row, (controller, beta) in enumerate(TABLE3_ROWS):
+        chunk = results[runs * (row + 1): runs * (row + 2)]
+        table3.append({"controller": controller, "beta": beta, "K": TABLE3_K, "Lambda": TABLE3_LAMBDA,
+                       "mse": float(np.mean([r["mse"] for r in chunk])), "paper_mse": PAPER_TABLE3[row]})
+    return {
+        "table1": table1, "table2": table2, "table3": table3,
+        "paper": {"table1": PAPER_TABLE1, "table2": PAPER_TABLE2, "table3": list(PAPER_TABLE3)},
+        "failed_runs": [f"seed {job.seed}, {job.controller}: {r['message']}" for job, r in failed],
+        "run_wall_s": [r["wall_s"] for r in results],
+        "recording": results[0]["recording"],
+    }

@@ -1,0 +1,75 @@
+"""The lockstep loop: rate-ratio check, determinism, divergence that keeps the data, gain changes."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cosim.bridge import rate_ratio
+from cosim.config import FlightConfig
+from cosim.disturbances import CosineGust
+from cosim.errors import UsageError
+from cosim.flight import build_loop, fly
+
+SHORT = FlightConfig(plant="paper", duration_s=2.0, gust=CosineGust(start_s=0.5),
+                     x0=(0.5, 0.01, 0.02, 0.01, 0.01, 0.02, 0.02, 0.01))
+
+
+@pytest.mark.parametrize("control, fdm, ratio", [(500, 1000, 2), (250, 1000, 4), (1000, 1000, 1), (120, 360, 3)])
+def test_rate_ratio_accepts_whole_multiples(control, fdm, ratio):
+    assert rate_ratio(control, fdm) == ratio
+
+
+@pytest.mark.parametrize("control, fdm", [(300, 1000), (1000, 500), (0, 1000), (float("nan"), 1000), (-5, 1000)])
+def test_rate_ratio_rejects_the_rest(control, fdm):
+    with pytest.raises(UsageError):
+        rate_ratio(control, fdm)
+
+
+def test_same_seed_same_trace_bit_for_bit():
+    a, b = fly(SHORT).recording, fly(SHORT).recording
+    for name in a.channels:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    c = fly(dataclasses.replace(SHORT, seed=1)).recording
+    assert not np.array_equal(a["y_meas"], c["y_meas"])  # another seed, other noise
+
+
+def test_zero_order_hold_and_tick_count():
+    result = fly(SHORT)
+    rec = result.recording
+    assert len(rec) == SHORT.n_ticks == 1000
+    np.testing.assert_array_equal(rec["t_s"], np.arange(1000) / 500.0)  # t = k dt from the integer tick
+    assert result.outcome.status == "completed"
+
+
+def test_divergence_stops_the_run_and_keeps_the_data():
+    # 100 Hz is far below the paper gains' stability limit (about 225 Hz on this plant): it must blow up
+    unstable = dataclasses.replace(SHORT, control_rate_hz=100.0)
+    result = fly(unstable)
+    assert result.outcome.status == "diverged"
+    assert "diverged at t =" in result.outcome.message
+    n = result.outcome.ticks_done
+    assert 0 < n < unstable.n_ticks
+    assert len(result.recording) == n  # every tick up to the stop is recorded
+
+
+def test_gain_change_is_applied_between_ticks_and_recorded():
+    loop, recorder = build_loop(SHORT, [])
+
+    class SetK:
+        def on_start(self, run):
+            self.gains = run.gains
+
+        def on_tick(self, tick):
+            if tick.k == 100:
+                assert self.gains.request("K_2", 150.0) == 150.0
+                assert self.gains.request("BETA_1", -1.0) == pytest.approx(72.4)  # refused: unchanged
+
+        def on_end(self, outcome):
+            pass
+
+    loop.observers.insert(0, SetK())
+    outcome = loop.run()
+    K = recorder.recording["K"]
+    assert K[100, 1] == pytest.approx(300.03) and K[101, 1] == 150.0  # in force from the next tick
+    assert [(c.k, c.name, c.accepted) for c in outcome.gain_changes] == [(101, "K_2", True), (101, "BETA_1", False)]
