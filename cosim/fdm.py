@@ -38,6 +38,8 @@ _CONTROL_CMDS = ("fcs/elevator-cmd-norm", "fcs/throttle-cmd-norm", "fcs/aileron-
 _TRIM_CMDS = ("fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm", "fcs/yaw-trim-cmd-norm")
 _CONTROL_POS = ("fcs/elevator-pos-rad", "fcs/throttle-pos-norm", "fcs/left-aileron-pos-rad", "fcs/rudder-pos-rad")
 _CMD_PER_SI = np.array([1.0 / SURFACE_LIMIT_RAD, 1.0 / THRUST_MAX_N, 1.0 / SURFACE_LIMIT_RAD, 1.0 / SURFACE_LIMIT_RAD])
+_LIN_STATES = ("Vt", "Alpha", "Q", "Theta", "Beta", "P", "R", "Phi")  # FGLinearization names, paper order
+_LIN_INPUTS = ("DeCmd", "ThtlCmd", "DaCmd", "DrCmd")                # FGLinearization names, u_si order
 _RESIDUALS = (
     # name, JSBSim property, SI per JSBSim unit
     ("udot_mps2", "accelerations/udot-ft_sec2", M_PER_FT),
@@ -143,6 +145,25 @@ class JSBSimFDM:
     def restore_dt(self) -> None:
         """Set JSBSim's dt back to this FDM's rate (FGLinearization leaves it at 0)."""
         self._fdm.set_dt(self._dt_s)
+
+    def linearize(self) -> tuple[np.ndarray, np.ndarray]:
+        """jsbsim.FGLinearization about the current (trimmed) state, in SI and the paper's slots.
+
+        Returns `(A, B)`: A is 8x8 over `[v, alpha, q, theta, beta, p, r, phi]` (the full Jacobian, gravity
+        included); B is 8x4 per `u_si = [elevator_rad, thrust_n, aileron_rad, rudder_rad]`. JSBSim's psi,
+        latitude, longitude and altitude states are dropped. FGLinearization leaves dt at 0: it is restored.
+        """
+        lin = jsbsim.FGLinearization(self._fdm)
+        self.restore_dt()
+        x_names, u_names = list(lin.x_names), list(lin.u_names)
+        xi = [x_names.index(name) for name in _LIN_STATES]
+        ui = [u_names.index(name) for name in _LIN_INPUTS]
+        si_per_jsbsim = np.array([M_PER_FT if name == "Vt" else 1.0 for name in _LIN_STATES])
+        a = np.asarray(lin.system_matrix)[np.ix_(xi, xi)]
+        b = np.asarray(lin.input_matrix)[np.ix_(xi, ui)]
+        a_si = si_per_jsbsim[:, None] * a / si_per_jsbsim[None, :]
+        b_si = si_per_jsbsim[:, None] * b * _CMD_PER_SI[None, :]
+        return a_si, b_si
 
     def trim(self, airspeed_mps: float = 25.0, altitude_m: float = 60.0) -> TrimPoint:
         """Full steady-level trim; raises SimulationError naming the worst residual if it does not converge."""

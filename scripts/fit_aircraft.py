@@ -21,7 +21,7 @@ from scipy.optimize import least_squares
 
 from cosim import paper_data
 from cosim.fdm import AIRCRAFT_DIR, JSBSimFDM
-from cosim.linearize import PAPER_FORM_GRAVITY, linearize_at_trim, write_linear_model
+from cosim.linearize import compare, fit_residuals, linearize_at_trim, write_linear_model
 
 AIRCRAFT = "osprey"
 MASS_KG = 7.0
@@ -32,6 +32,8 @@ INERTIA_KGM2 = {"ixx": 0.50, "iyy": 0.70, "izz": 1.15}
 AIR_DENSITY_60M_KGPM3 = 1.2180  # ISA at 60 m; only the textbook start uses it, the refinement uses JSBSim
 ALPHA_SAT_RAD = 0.35            # lift curve: CL_alpha (a - a^3 / (3 a_sat^2)) for |a| <= a_sat, flat beyond
 DEG_PER_RAD = 180.0 / math.pi
+ALPHA0_RAD = math.asin(paper_data.A_LAT[0, 1])  # the paper's trim clue: A_lat[0][1] = sin(alpha0) = -0.03
+ALPHA0_TOLERANCE_RAD = 0.003
 
 # Chosen (not in the paper): drag polar shape, elevator power, trim moment. See the README.
 FIXED = {
@@ -57,7 +59,7 @@ def textbook_coefficients() -> dict[str, float]:
     ixx, iyy, izz = INERTIA_KGM2["ixx"], INERTIA_KGM2["iyy"], INERTIA_KGM2["izz"]
     a_lon, a_lat, b_lat = paper_data.A_LON, paper_data.A_LAT, paper_data.B_LAT
     g = paper_data.GRAVITY_MPS2
-    alpha0 = math.asin(a_lat[0, 1])
+    alpha0 = ALPHA0_RAD
     cl_trim = m * g / qs
     cd = -a_lon[0, 0] * m * v0 / (2.0 * qs)
     cla = -a_lon[1, 1] * m * v0 / qs - cd
@@ -191,5 +193,51 @@ def write_aero(coefficients: dict[str, float], aircraft: str = AIRCRAFT) -> Path
     return path
 
 
+def _linearize(fdm: JSBSimFDM, coefficients: dict[str, float]):
+    for name, value in coefficients.items():
+        fdm.jsbsim[f"aero/coef/{name}"] = value
+    trim = fdm.trim(paper_data.V0_MPS, paper_data.ALTITUDE_M)
+    return linearize_at_trim(fdm, trim)
+
+
+def refine(start: dict[str, float], aircraft: str = AIRCRAFT) -> dict[str, float]:
+    """Step 2: least squares on the tolerance-scaled entry and eigenvalue errors of JSBSim's linearisation.
+
+    The trim alpha is pulled to the paper's clue asin(A_lat[0][1]) within 0.003 rad. A weak pull (1 % of a tolerance per 100 % change) towards the textbook start keeps coefficients that the
+    matrices barely see (e.g. CY_p) where the textbook put them.
+    """
+    fdm = JSBSimFDM(aircraft)
+    names = list(FITTED)
+    x0 = np.array([start[n] for n in names])
+    scale = np.maximum(np.abs(x0), 1e-3)
+
+    def residuals(z: np.ndarray) -> np.ndarray:
+        coefficients = dict(zip(names, x0 + z * scale))
+        model = _linearize(fdm, coefficients)
+        alpha_error = (model.trim.alpha_rad - ALPHA0_RAD) / ALPHA0_TOLERANCE_RAD
+        return np.concatenate([fit_residuals(model), [alpha_error], 0.01 * z])
+
+    result = least_squares(residuals, np.zeros(len(names)), diff_step=1e-4, xtol=1e-10, ftol=1e-10, max_nfev=200)
+    return dict(zip(names, x0 + result.x * scale))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--no-refine", action="store_true", help="write the textbook coefficients only")
+    args = parser.parse_args(argv)
+    start = textbook_coefficients()
+    write_aero(start)
+    coefficients = start if args.no_refine else refine(start)
+    write_aero(coefficients)
+    fdm = JSBSimFDM(AIRCRAFT)
+    model = linearize_at_trim(fdm, fdm.trim(paper_data.V0_MPS, paper_data.ALTITUDE_M))
+    path = write_linear_model(model, AIRCRAFT)
+    result = compare(model)
+    for name in FITTED:
+        print(f"{name:5s} textbook {start[name]: .5f}  fitted {coefficients[name]: .5f}")
+    print(f"wrote {path.name}; comparison with the paper: {'pass' if result['pass'] else 'FAIL'}")
+    return 0
+
+
 if __name__ == "__main__":
-    write_aero(textbook_coefficients())
+    raise SystemExit(main())
