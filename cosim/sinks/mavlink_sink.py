@@ -15,6 +15,10 @@ real time when the loop is paced to real time.
 | NAMED_VALUE_FLOAT   | 10 Hz | tracking errors e = y - y_ref as E_Q, E_V, E_P, E_R (4 messages)          |
 | HIGHRES_IMU         | 50 Hz | accel_body_mps2, rates_body_rps, pressure_alt = altitude_m                |
 
+Links are pymavlink device strings (see `parse_mavlink_url`). With `udpout:`/`tcp:` the sink sends to the
+ground station's address; with `udpin:`/`tcpin:` it listens, and telemetry goes to whoever has sent to it
+(nothing goes out before a ground station speaks). A lost TCP peer is not reconnected.
+
 Time fields: `time_boot_ms = round(t_s * 1000)`, `time_usec = round(t_s * 1e6)` (sim time since the start).
 Home is `RunInfo.home_lat_deg/home_lon_deg/home_alt_m`: `relative_alt` is `altitude_m - home_alt_m`.
 Integer fields are clamped to their wire range (a NaN goes out as 0), so a diverging run cannot make a
