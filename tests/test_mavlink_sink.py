@@ -44,37 +44,39 @@ class FakeGains:
 
 
 class GroundStation:
-    """A `udpin:` peer: records every message it receives with its arrival (wall) time."""
+    """A `udpin:` peer: records every message it receives with its arrival (wall) time, and replies to
+    the address it last heard from (the sink)."""
 
     def __init__(self):
         self.link = mavutil.mavlink_connection("udpin:127.0.0.1:0", source_system=GCS_SYSTEM,
                                                source_component=GCS_COMPONENT)
-        self.codec = mavlink2.MAVLink(self.link, srcSystem=GCS_SYSTEM, srcComponent=GCS_COMPONENT)
+        self.port = self.link.port
+        self.codec = mavlink2.MAVLink(self, srcSystem=GCS_SYSTEM, srcComponent=GCS_COMPONENT)
         self.codec.robust_parsing = True
+        self.sink_address: tuple[str, int] | None = None
         self.received: list[tuple[float, object]] = []
         self.first_bytes: set[int] = set()
 
     @property
     def url(self) -> str:
-        return "udpout:127.0.0.1:%d" % self.link.port.getsockname()[1]
-
-    @property
-    def sink_address(self) -> tuple[str, int]:
-        (address,) = self.link.clients
-        return address
+        return "udpout:127.0.0.1:%d" % self.port.getsockname()[1]
 
     def receive(self, until_wall_s: float) -> None:
         """Receive until `until_wall_s` (at least one non-blocking pass)."""
         while True:
             wait_s = max(0.0, until_wall_s - time.perf_counter())
-            if not select.select([self.link.port], [], [], wait_s)[0]:
+            if not select.select([self.port], [], [], wait_s)[0]:
                 if time.perf_counter() >= until_wall_s:
                     return
                 continue
-            data = self.link.recv()
+            data, self.sink_address = self.port.recvfrom(65535)
             self.first_bytes.add(data[0])
             now = time.perf_counter()
             self.received.extend((now, m) for m in self.codec.parse_buffer(data) or [])
+
+    def write(self, data: bytes) -> None:
+        """The codec's output: one datagram to the sink."""
+        self.port.sendto(data, self.sink_address)
 
     def send(self, message) -> None:
         self.codec.send(message)
@@ -346,11 +348,79 @@ def test_garbage_datagrams_are_ignored(driver, gains):
     garbage = garbage_datagrams(seed=0, n=300)
     for i in range(0, len(garbage), 10):
         for data in garbage[i:i + 10]:
-            driver.gcs.link.port.sendto(data, driver.gcs.sink_address)
+            driver.gcs.port.sendto(data, driver.gcs.sink_address)
         driver.step()
     assert sink.stats.bad_packets > 0
     assert len(driver.gcs.of_type("ATTITUDE")) - attitudes_before >= 14  # 30 ticks at 50 Hz: telemetry went on
     # A truncated packet header must not swallow the next datagram.
-    driver.gcs.link.port.sendto(b"\xfd\xff", driver.gcs.sink_address)
+    driver.gcs.port.sendto(b"\xfd\xff", driver.gcs.sink_address)
     (reply,) = driver.exchange(driver.gcs.codec.param_request_read_encode(1, 1, b"K_1", -1), "PARAM_VALUE")
     assert reply.param_value == gains.get("K_1")
+
+
+# --- the full loop (paper plant, as fast as possible) --------------------------------------------------
+
+def paper_flight():
+    from cosim.config import FlightConfig
+
+    return FlightConfig(plant="paper", duration_s=1.0, steady_window_s=0.5, speed=0.0)
+
+
+class PeerAction:
+    """An observer placed before the sink: at tick `k` the ground station learns the sink's address from
+    what it has received so far and calls `act(gcs)`, on every tick from `k` on when `every_tick`."""
+
+    def __init__(self, gcs: GroundStation, k: int, act, every_tick: bool = False):
+        self.gcs, self.k, self.act, self.every_tick = gcs, k, act, every_tick
+
+    def on_start(self, run: RunInfo) -> None:
+        pass
+
+    def on_tick(self, tick: Tick) -> None:
+        if tick.k == self.k or (self.every_tick and tick.k > self.k):
+            self.gcs.receive(time.perf_counter())
+            self.act(self.gcs)
+
+    def on_end(self, outcome: Outcome) -> None:
+        pass
+
+
+def test_a_param_set_changes_the_gain_the_controller_uses(gcs):
+    from cosim.flight import fly
+
+    config = paper_flight()
+    clean = fly(config, [MavlinkSink(gcs.url)]).recording
+    set_k1 = gcs.codec.param_set_encode(1, 1, b"K_1", 250.0, mavlink2.MAV_PARAM_TYPE_REAL32)
+    k_sent = 100
+    result = fly(config, [PeerAction(gcs, k_sent, lambda station: station.send(set_k1)), MavlinkSink(gcs.url)])
+    trace = result.recording
+    (change,) = result.outcome.gain_changes
+    assert (change.name, change.old, change.new, change.accepted) == ("K_1", 300.0, 250.0, True)
+    # The datagram is on loopback and the sink polls every tick: applied between two ticks, a few at most.
+    assert k_sent < change.k <= k_sent + 10
+    assert np.all(trace["K"][:change.k, 0] == 300.0) and np.all(trace["K"][change.k:, 0] == 250.0)
+    assert np.array_equal(trace["K"][:, 1:], clean["K"][:, 1:])
+    # Same seed: the two runs are bit-identical until the new gain acts, and differ from then on.
+    assert np.array_equal(trace["u_cmd"][:change.k], clean["u_cmd"][:change.k])
+    assert not np.array_equal(trace["u_cmd"][change.k], clean["u_cmd"][change.k])
+    gcs.receive(time.perf_counter() + 0.05)
+    assert [(m.param_id, m.param_value) for m in gcs.of_type("PARAM_VALUE")] == [("K_1", 250.0)]
+
+
+def test_garbage_packets_leave_the_trace_identical_to_a_clean_run(gcs):
+    from cosim.flight import fly
+
+    config = paper_flight()
+    clean = fly(config, [MavlinkSink(gcs.url)]).recording
+    garbage = iter(garbage_datagrams(seed=1, n=3 * config.n_ticks))
+
+    def send_garbage(station: GroundStation) -> None:
+        for _ in range(3):
+            station.port.sendto(next(garbage), station.sink_address)
+
+    sink = MavlinkSink(gcs.url)
+    noisy = fly(config, [PeerAction(gcs, 1, send_garbage, every_tick=True), sink]).recording
+    assert sink.stats.bad_packets > 0
+    assert noisy.channels.keys() == clean.channels.keys()
+    for name, channel in clean.channels.items():
+        assert np.array_equal(noisy[name], channel), name  # same seed, same run: bit-identical
