@@ -3,6 +3,9 @@
 phi_hat = Proj(Gamma psi), psi = Y^T e - int dY^T/dt e + int Y^T Lambda e, so d psi/dt = Y^T r with
 r = de/dt + Lambda e. Proj is the radial clip onto ||phi_hat|| <= radius: inside the ball it is the
 identity; outside, phi_hat = radius * v / ||v||. It keeps phi_hat bounded by `radius` at every tick.
+With Gamma = gamma I it is the nearest-point map onto a convex set holding the true phi (when radius >=
+||phi||), so it never moves the estimate away from phi: the direct-form counterpart of the rate-form
+property -phi_tilde^T Gamma^-1 d(phi_hat)/dt <= -phi_tilde^T Y^T r (Krstic et al. 1995).
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ in Theta_i's slots and -D_i D_j (Y phi_hat)_j in U_ij's slot. Y phi_hat depends 
 so z = Y phi_hat is found "from the last row upward": z solves (I + D N D) z = Theta_hat w with N the
 strictly-upper part built from phi_hat's U slots. D N D is nilpotent, so the solve is the exact Horner
 series z = v - P (v - P (v - ...)), P = D N D, with m - 1 matrix-vector products and no row loop.
+Y itself is one product of a precomputed 0/+-1 scatter matrix with [w; z].
 """
 
 from __future__ import annotations
@@ -42,9 +43,20 @@ class Regressor:
         self.n_signals = n + m
         self.n_theta = m * (n + m)
         self.p = regressor_size(n, m)
-        self._u_rows, self._u_cols = np.triu_indices(m, k=1)
-        self._u_signs = d[self._u_rows] * d[self._u_cols]  # D_i D_j per U slot
-        self._u_slots = self.n_theta + np.arange(self._u_rows.size)
+        rows, cols = np.triu_indices(m, k=1)
+        n_u = rows.size
+        u_signs = d[rows] * d[cols]  # D_i D_j per U slot
+        # P = D (U_hat - I) D, flattened, is p_from_u @ phi_hat[n_theta:].
+        self._p_from_u = np.zeros((m * m, n_u))
+        self._p_from_u[rows * m + cols, np.arange(n_u)] = u_signs
+        # Y flattened row-major is y_from_wz @ [w; z]: w in every row's Theta slots, -D_i D_j z_j in U_ij's.
+        self._y_from_wz = np.zeros((m * self.p, self.n_signals + m))
+        for i in range(m):
+            theta_slots = i * self.p + i * self.n_signals + np.arange(self.n_signals)
+            self._y_from_wz[theta_slots, np.arange(self.n_signals)] = 1.0
+        self._y_from_wz[rows * self.p + self.n_theta + np.arange(n_u), self.n_signals + cols] = -u_signs
+        for a in (self._p_from_u, self._y_from_wz):
+            a.flags.writeable = False
 
     def signals(self, x_m_rate: np.ndarray, u_m_rate: np.ndarray) -> np.ndarray:
         """w = [dx_m/dt; du_m/dt]."""
@@ -52,17 +64,14 @@ class Regressor:
 
     def estimate_output(self, w: np.ndarray, phi_hat: np.ndarray) -> np.ndarray:
         """z = Y phi_hat where Y's U-columns themselves use this z (the triangular solve of Eq. 9)."""
-        v = phi_hat[:self.n_theta].reshape(self.m, self.n_signals) @ w
-        p = np.zeros((self.m, self.m))
-        p[self._u_rows, self._u_cols] = self._u_signs * phi_hat[self.n_theta:]
+        m = self.m
+        v = phi_hat[:self.n_theta].reshape(m, self.n_signals) @ w
+        p = (self._p_from_u @ phi_hat[self.n_theta:]).reshape(m, m)
         z = v
-        for _ in range(self.m - 1):
+        for _ in range(m - 1):
             z = v - p @ z
         return z
 
     def matrix(self, w: np.ndarray, z: np.ndarray) -> np.ndarray:
         """Y (m x p): w in each row's Theta slots, -D_i D_j z_j in U_ij's slot."""
-        y = np.zeros((self.m, self.p))
-        y[:, :self.n_theta].reshape(self.m, self.m, self.n_signals)[np.arange(self.m), np.arange(self.m)] = w
-        y[self._u_rows, self._u_slots] = -self._u_signs * z[self._u_cols]
-        return y
+        return (self._y_from_wz @ np.concatenate((w, z))).reshape(self.m, self.p)

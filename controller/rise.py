@@ -19,6 +19,10 @@ Lambda_i sum e_i^2 dt, and K_k multiplies the bracket of Eq. (10) directly. The 
 (`adaptive=False`, Table 3 first row) has phi_hat = 0 and skips the regressor.
 
 The controller knows only what the paper lets it know: C, the signs D, the reference model and the gains.
+
+Rate: the proportional part is a discrete loop e_k+1 ~ (I - dt CB D K) e_k, which diverges once
+dt K max|eig(CB D)| exceeds 2 and tracks well only well below 1 (about 0.5); with the paper's K = 300
+that asks dt_s <= 1 / (600 max|eig(CB D)|).
 """
 
 from __future__ import annotations
@@ -89,7 +93,8 @@ class RiseGains:
 class RiseState:
     """Everything the law remembers, at the start of tick `k`. Sums are over ticks j < k unless noted.
 
-    - `x_m` (n): reference state at tick k; `u_m`, `u_m_rate` (m): u_m(t_k) and du_m/dt(t_k).
+    - `x_m` (n): reference state at tick k; `y_m` (m): C x_m (kept to save a product per tick);
+      `u_m`, `u_m_rate` (m): u_m(t_k) and du_m/dt(t_k).
     - `e0` (m): e(0). `e_int` (m): sum e_j dt. `Pi` (m): the filter of Eq. (11).
     - `y_phi_int` (m): sum Y_j phi_hat_j dt. `Y_prev` (m x p): Y_{k-1} (None before the first tick).
     - `y_rate_e_sum` (p): sum_{1<=j<k} (Y_j - Y_{j-1})^T e_j. `y_lambda_e_int` (p): sum Y_j^T Lambda e_j dt.
@@ -101,6 +106,7 @@ class RiseState:
 
     k: int
     x_m: np.ndarray
+    y_m: np.ndarray
     u_m: np.ndarray
     u_m_rate: np.ndarray
     e0: np.ndarray
@@ -145,14 +151,17 @@ class RiseController:
         self.m, self.n = m, n
         self.regressor = Regressor(d, n)
         self._neg_d = -d
-        # One matrix-vector product gives x_m,k+1 and w_k = [dx_m/dt; du_m/dt] from
-        # v = [x_m; u_m,k; du_m,k; u_m,k+1; du_m,k+1].
+        # One matrix-vector product gives [x_m,k+1; w_k; y_m,k+1], w_k = [dx_m/dt; du_m/dt] at tick k,
+        # from v = [x_m; u_m,k; du_m,k; u_m,k+1; du_m,k+1].
         prop = ReferencePropagator(reference, self.dt_s).matrix
         signals = np.zeros((n + m, n + 4 * m))
         signals[:n, :n] = reference.A_m
         signals[:n, n:n + m] = reference.B_m
         signals[n:, n + m:n + 2 * m] = np.eye(m)
-        self._step_matrix = np.vstack((prop, signals))
+        self._step_matrix = np.vstack((prop, signals, C @ prop))
+        self._w_slice = slice(n, 2 * n + m)
+        self._y_m_slice = slice(2 * n + m, 2 * n + 2 * m)
+        self._m_shape = (m,)
         self._step_matrix.flags.writeable = False
 
     def validate_gains(self, gains: RiseGains) -> None:
@@ -171,19 +180,20 @@ class RiseController:
             raise ValueError(f"x_m0 must have shape ({self.n},), got {x_m0.shape}")
         zm, zp = np.zeros(self.m), np.zeros(self.regressor.p)
         return RiseState(
-            k=0, x_m=x_m0, u_m=self.reference.u_m(0.0), u_m_rate=self.reference.u_m_rate(0.0),
+            k=0, x_m=x_m0, y_m=self.C @ x_m0, u_m=self.reference.u_m(0.0), u_m_rate=self.reference.u_m_rate(0.0),
             e0=y0 - self.C @ x_m0, e_int=zm, Pi=zm, y_phi_int=zm, Y_prev=None, y_rate_e_sum=zp,
             y_lambda_e_int=zp, phi_hat=zp, abs_e_int=zm, sq_e_int=zm, gains=gains,
             K=gains.K, beta=gains.beta)
 
     def step(self, state: RiseState, y_meas: np.ndarray) -> tuple[np.ndarray, RiseState]:
         """One tick: u_k from y_meas (the measured output at t = k dt_s) and the state at tick k."""
-        if y_meas.shape != (self.m,):
-            raise ValueError(f"y_meas must have shape ({self.m},), got {y_meas.shape}")
+        if y_meas.shape != self._m_shape:
+            raise ValueError(f"y_meas must have shape {self._m_shape}, got {y_meas.shape}")
         g = state.gains
-        self.validate_gains(g)
+        if g.K.shape != self._m_shape:
+            self.validate_gains(g)
         dt = self.dt_s
-        e = y_meas - self.C @ state.x_m
+        e = y_meas - state.y_m
         e0 = state.e0
         lam = g.Lambda
         abs_e = np.abs(e)
@@ -194,39 +204,39 @@ class RiseController:
         else:
             K, beta = g.K, g.beta
 
+        ref = self.reference
         t_next = (state.k + 1) * dt
-        u_next = self.reference.u_m(t_next)
-        u_rate_next = self.reference.u_m_rate(t_next)
+        u_next = ref.u_m(t_next)
+        u_rate_next = ref.u_m_rate(t_next)
         out = self._step_matrix @ np.concatenate((state.x_m, state.u_m, state.u_m_rate, u_next, u_rate_next))
-        x_m_next = out[:self.n]
 
         u = self._neg_d * (K * (e - e0 + lam * state.e_int) + state.Pi + state.y_phi_int)
 
         if self.adaptive:
             reg = self.regressor
-            w = out[self.n:]
+            w = out[self._w_slice]
             Y = reg.matrix(w, reg.estimate_output(w, state.phi_hat))
+            y_t = Y.T
+            y_t_e = y_t @ e
             y_rate_e_sum = state.y_rate_e_sum
             if state.Y_prev is not None:
-                y_rate_e_sum = y_rate_e_sum + (Y - state.Y_prev).T @ e
-            phi_hat = project_ball(g.Gamma * (Y.T @ e - y_rate_e_sum + state.y_lambda_e_int), g.phi_bound)
-            y_lambda_e_int = state.y_lambda_e_int + Y.T @ (lam * e * dt)
+                y_rate_e_sum = y_rate_e_sum + (y_t_e - state.Y_prev.T @ e)
+            phi_hat = project_ball(g.Gamma * (y_t_e - y_rate_e_sum + state.y_lambda_e_int), g.phi_bound)
+            y_lambda_e_int = state.y_lambda_e_int + y_t @ (lam * e * dt)
             y_phi_int = state.y_phi_int + (Y @ phi_hat) * dt
         else:
             Y, y_rate_e_sum, y_lambda_e_int = None, state.y_rate_e_sum, state.y_lambda_e_int
             phi_hat, y_phi_int = state.phi_hat, state.y_phi_int
 
         next_state = RiseState(
-            k=state.k + 1, x_m=x_m_next, u_m=u_next, u_m_rate=u_rate_next, e0=e0,
-            e_int=state.e_int + e * dt, Pi=state.Pi + beta * np.sign(e) * dt, y_phi_int=y_phi_int,
-            Y_prev=Y, y_rate_e_sum=y_rate_e_sum, y_lambda_e_int=y_lambda_e_int, phi_hat=phi_hat,
-            abs_e_int=state.abs_e_int + abs_e * dt, sq_e_int=state.sq_e_int + sq_e * dt, gains=g,
-            K=K, beta=beta)
+            state.k + 1, out[:self.n], out[self._y_m_slice], u_next, u_rate_next, e0,
+            state.e_int + e * dt, state.Pi + beta * np.sign(e) * dt, y_phi_int, Y, y_rate_e_sum,
+            y_lambda_e_int, phi_hat, state.abs_e_int + abs_e * dt, state.sq_e_int + sq_e * dt, g, K, beta)
         return u, next_state
 
     def reference_output(self, state: RiseState) -> np.ndarray:
         """y_m = C x_m at the state's tick."""
-        return self.C @ state.x_m
+        return state.y_m
 
     @staticmethod
     def phi_norm(state: RiseState) -> float:
