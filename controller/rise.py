@@ -36,9 +36,9 @@ from controller.projection import project_ball
 from controller.reference import ReferenceModel, ReferencePropagator
 from controller.regressor import Regressor
 
-PAPER_PHI_BOUND = 1.0e4
-"""Projection radius for the paper's gains: a choice (the paper gives none), generous against the true
-||phi|| of a plant with |CB| entries ~0.1-10 and A_m entries up to 600 (Theta = M C [A - A_m, -B_m])."""
+PAPER_PHI_BOUND = 1.0e3
+"""Projection radius for the paper's gains: a choice (the paper gives none), about 3.5 times the true
+||phi|| ~ 290 of the JSBSim stand-in's linearisation at trim (Theta = M C [A - A_m, -B_m])."""
 
 
 def _positive_vector(name: str, value) -> np.ndarray:
