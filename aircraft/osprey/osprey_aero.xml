@@ -7,34 +7,34 @@
   above the trim CL (so dCD/dalpha < 0 at trim), plus 10 a^4 of separated-flow drag at large |alpha|.
 -->
 <aerodynamics>
-  <property value="0.044107869">aero/coef/CD0</property>
+  <property value="0.044539196">aero/coef/CD0</property>
   <property value="10">aero/coef/CDa4</property>
   <property value="0.3">aero/coef/CDb2</property>
   <property value="0.05">aero/coef/CDde</property>
   <property value="0.06">aero/coef/CDk</property>
-  <property value="0.35713266">aero/coef/CL0</property>
-  <property value="4.120639">aero/coef/CLa</property>
+  <property value="0.35677785">aero/coef/CL0</property>
+  <property value="4.1103272">aero/coef/CLa</property>
   <property value="0.25">aero/coef/CLde</property>
-  <property value="0.28838039">aero/coef/CLmd</property>
-  <property value="12.562764">aero/coef/CLq</property>
-  <property value="-0.35210208">aero/coef/CYb</property>
+  <property value="0.28870541">aero/coef/CLmd</property>
+  <property value="12.607962">aero/coef/CLq</property>
+  <property value="-0.3517335">aero/coef/CYb</property>
   <property value="0">aero/coef/CYdr</property>
-  <property value="-1.0676516e-05">aero/coef/CYp</property>
-  <property value="0.13687593">aero/coef/CYr</property>
-  <property value="-0.0025676694">aero/coef/Clb</property>
-  <property value="0.070598823">aero/coef/Clda</property>
-  <property value="-0.00094476757">aero/coef/Cldr</property>
-  <property value="-0.26510785">aero/coef/Clp</property>
-  <property value="0.02256658">aero/coef/Clr</property>
+  <property value="-0.00018549926">aero/coef/CYp</property>
+  <property value="0.13744522">aero/coef/CYr</property>
+  <property value="-0.0025693062">aero/coef/Clb</property>
+  <property value="0.070527682">aero/coef/Clda</property>
+  <property value="-0.00094396438">aero/coef/Cldr</property>
+  <property value="-0.26511466">aero/coef/Clp</property>
+  <property value="0.022569929">aero/coef/Clr</property>
   <property value="-0.03">aero/coef/Cm0</property>
-  <property value="-0.21370245">aero/coef/Cma</property>
+  <property value="-0.21422962">aero/coef/Cma</property>
   <property value="-0.8">aero/coef/Cmde</property>
-  <property value="-7.1748051">aero/coef/Cmq</property>
-  <property value="0.032170345">aero/coef/Cnb</property>
-  <property value="-0.00974832">aero/coef/Cnda</property>
-  <property value="0.018316448">aero/coef/Cndr</property>
-  <property value="-0.0047134816">aero/coef/Cnp</property>
-  <property value="-0.045813492">aero/coef/Cnr</property>
+  <property value="-7.1718597">aero/coef/Cmq</property>
+  <property value="0.032143952">aero/coef/Cnb</property>
+  <property value="-0.0097415274">aero/coef/Cnda</property>
+  <property value="0.018395148">aero/coef/Cndr</property>
+  <property value="-0.0047135104">aero/coef/Cnp</property>
+  <property value="-0.045772933">aero/coef/Cnr</property>
 
   <!-- alpha clamped to the lift curve's range, rad -->
   <function name="aero/function/alpha-clamped-rad">

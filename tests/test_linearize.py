@@ -1,0 +1,66 @@
+"""Linearisation of the stand-in at trim: the paper's tolerance, dt restored, the checked-in model file fresh."""
+
+import shutil
+
+import numpy as np
+import pytest
+
+from cosim import linearize
+from cosim.errors import SimulationError
+from cosim.fdm import JSBSimFDM
+from cosim.linearize import compare, linearize_at_trim, load_linear_model, xml_sha256
+
+
+@pytest.fixture(scope="module")
+def fresh():
+    fdm = JSBSimFDM("osprey")
+    trim = fdm.trim(25.0, 60.0)
+    return fdm, trim, linearize_at_trim(fdm, trim)
+
+
+def test_matches_the_paper_within_its_tolerance(fresh):
+    _, _, model = fresh
+    result = compare(model)
+    for key, entry in result["entries"].items():
+        assert np.all(entry["ok"]), key  # 10 % relative for |paper| >= 0.5, else 0.1 absolute
+    assert all(result["eigenvalues"]["ok"])  # 10 %, or 0.05 absolute below 0.5
+    assert result["lon_lat_coupling_max_abs"] < 0.01  # symmetric aircraft: the blocks decouple
+    assert result["pass"]
+
+
+def test_dt_restored_and_state_kept_after_linearising(fresh):
+    fdm, trim, _ = fresh
+    assert fdm.jsbsim.get_delta_t() == fdm.dt_s
+    np.testing.assert_allclose(fdm.paper_state(trim), 0.0, atol=1e-3)
+
+
+def test_checked_in_model_is_the_fresh_linearisation(fresh):
+    _, trim, model = fresh
+    stored = load_linear_model("osprey")
+    # Same XML, same JSBSim: the regenerated numbers agree to round-off (1e-6 of the largest entry).
+    np.testing.assert_allclose(stored.A_full, model.A_full, atol=1e-6 * np.abs(model.A_full).max())
+    np.testing.assert_allclose(stored.B, model.B, atol=1e-6 * np.abs(model.B).max())
+    np.testing.assert_allclose(stored.A_full - stored.A_paper_form, linearize.PAPER_FORM_GRAVITY, atol=1e-12)
+    np.testing.assert_allclose(stored.trim.u_si, trim.u_si, atol=1e-6)
+    assert stored.C @ np.arange(8.0) == pytest.approx([2.0, 0.0, 5.0, 6.0])  # y = [q, v, p, r]
+
+
+def test_stale_model_file_is_refused(tmp_path, monkeypatch):
+    shutil.copytree(linearize.AIRCRAFT_DIR / "osprey", tmp_path / "osprey")
+    monkeypatch.setattr(linearize, "AIRCRAFT_DIR", tmp_path)
+    load_linear_model("osprey")  # an unchanged copy loads
+    aero = tmp_path / "osprey" / "osprey_aero.xml"
+    aero.write_text(aero.read_text().replace("<aerodynamics>", "<aerodynamics> "))
+    assert xml_sha256("osprey") != linearize.json.loads(linearize.model_path("osprey").read_text())["xml_sha256"]
+    with pytest.raises(SimulationError, match="stale"):
+        load_linear_model("osprey")
+
+
+def test_input_gain_signs_for_the_controller():
+    cb = load_linear_model("osprey")
+    cb = cb.C @ cb.B
+    # Rows y = [q, v, p, r], columns u = [elevator_deg, thrust_n, aileron_deg, rudder_deg]: the diagonal carries
+    # the control (nose-down elevator, thrust, right aileron, right rudder), and the LDU needs nonzero minors.
+    assert np.sign(np.diag(cb)).tolist() == [-1.0, 1.0, 1.0, 1.0]
+    minors = [np.linalg.det(cb[:k, :k]) for k in range(1, 5)]
+    assert min(abs(m) for m in minors) > 1e-4
