@@ -28,6 +28,7 @@ that asks dt_s <= 1 / (600 max|eig(CB D)|).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +40,11 @@ from controller.regressor import Regressor
 PAPER_PHI_BOUND = 1.0e3
 """Projection radius for the paper's gains: a choice (the paper gives none), about 3.5 times the true
 ||phi|| ~ 290 of the JSBSim stand-in's linearisation at trim (Theta = M C [A - A_m, -B_m])."""
+
+
+def _is_positive_number(value) -> bool:
+    return (isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+            and value > 0.0)
 
 
 def _positive_vector(name: str, value) -> np.ndarray:
@@ -75,7 +81,7 @@ class RiseGains:
                              f"{self.beta.size}, {self.Lambda.size}")
         for name in ("Gamma", "phi_bound"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+            if not _is_positive_number(value):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
             object.__setattr__(self, name, float(value))
         if not isinstance(self.self_tune, bool):
@@ -141,7 +147,7 @@ class RiseController:
         d = np.diag(D).copy()
         if not np.array_equal(D, np.diag(d)) or not np.all(np.abs(d) == 1.0):
             raise ValueError(f"D must be diagonal with entries +-1, got\n{D}")
-        if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and dt_s > 0.0):
+        if not _is_positive_number(dt_s):
             raise ValueError(f"dt_s must be a finite number > 0, got {dt_s!r}")
         self.C = C
         self.d = d

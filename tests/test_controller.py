@@ -61,7 +61,7 @@ def test_constructor_takes_only_what_the_paper_allows():
 
 
 def test_controller_imports_only_numpy_and_stdlib():
-    allowed = {"numpy", "math", "dataclasses", "typing", "__future__", "controller"}
+    allowed = {"numpy", "math", "numbers", "dataclasses", "typing", "__future__", "controller"}
     for path in CONTROLLER_DIR.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import):
@@ -102,6 +102,9 @@ def test_bad_gains():
         RiseGains(K=(1.0,), beta=(1.0, 1.0), Lambda=(1.0, 1.0), Gamma=1.0, phi_bound=1.0)
     with pytest.raises(ValueError):
         RiseGains(K=(1.0,), beta=(1.0,), Lambda=(1.0,), Gamma=0.0, phi_bound=1.0)
+    with pytest.raises(ValueError):
+        RiseGains(K=(1.0,), beta=(1.0,), Lambda=(1.0,), Gamma=True, phi_bound=1.0)
+    assert RiseGains(K=(1.0,), beta=(1.0,), Lambda=(1.0,), Gamma=np.int64(2), phi_bound=1.0).Gamma == 2.0
     ctrl = RiseController(PAPER_C, np.eye(4), paper_reference_model(), 1e-3)
     with pytest.raises(ValueError):
         ctrl.initial_state(np.zeros(4), _scalar_gains())
