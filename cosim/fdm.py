@@ -7,6 +7,9 @@ Paper state slots (perturbations from trim): `x = [v, alpha, q, theta, beta, p, 
 m/s, rad, rad/s, rad, rad, rad/s, rad/s, rad, where v is airspeed minus the trim airspeed.
 """
 
+import contextlib
+import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,6 +66,20 @@ _SAMPLED = (
     "atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps", "atmosphere/total-wind-down-fps",
     "propulsion/engine/thrust-lbs",
 )
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence JSBSim's C++ console messages (its trim prints even at debug level 0)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with open(os.devnull, "w") as null:
+        os.dup2(null.fileno(), 1)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 @dataclass(frozen=True)
@@ -181,7 +198,8 @@ class JSBSimFDM:
         fdm.run_ic()
         failure = None
         try:
-            fdm["simulation/do_simple_trim"] = 1
+            with _quiet_stdout():
+                fdm["simulation/do_simple_trim"] = 1
         except jsbsim.TrimFailureError as exc:
             failure = str(exc)
         residuals = self._residuals()
