@@ -173,3 +173,22 @@ class ReferencePropagator:
     def advance(self, x_m: np.ndarray, u0: np.ndarray, du0: np.ndarray, u1: np.ndarray,
                 du1: np.ndarray) -> np.ndarray:
         return self._stacked @ np.concatenate((x_m, u0, du0, u1, du1))
+
+
+def signal_rms(reference: ReferenceModel, dt_s: float = 0.01, settle_s: float = 20.0,
+               window_s: float = 40.0) -> np.ndarray:
+    """RMS of the regressor signals w = [dx_m/dt (n); du_m/dt (m)] along the reference trajectory from
+    x_m = 0, over `[settle_s, settle_s + window_s]` (s). The defaults let the paper's slowest reference
+    mode (-0.8 /s) settle to e^-16 and cover six periods of its 1 rad/s input."""
+    prop = ReferencePropagator(reference, dt_s)
+    x = np.zeros(reference.n_states)
+    n_settle, n_total = int(round(settle_s / dt_s)), int(round((settle_s + window_s) / dt_s))
+    power = np.zeros(reference.n_states + reference.n_outputs)
+    for k in range(n_total):
+        t0, t1 = k * dt_s, (k + 1) * dt_s
+        u0, du0 = reference.u_m(t0), reference.u_m_rate(t0)
+        if k >= n_settle:
+            w = np.concatenate((reference.A_m @ x + reference.B_m @ u0, du0))
+            power += w * w
+        x = prop.advance(x, u0, du0, reference.u_m(t1), reference.u_m_rate(t1))
+    return np.sqrt(power / (n_total - n_settle))

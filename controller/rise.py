@@ -8,7 +8,7 @@ At tick k (t = k dt_s), with left-rectangle (causal) sums for the integrals:
     e_k   = y_k - C x_m,k
     u_k   = -D K_k [e_k - e_0 + Lambda sum_{j<k} e_j dt] - D Pi_k - D sum_{j<k} Y_j phi_hat_j dt   (Eq. 10)
     Pi_{k+1} = Pi_k + beta_k Sgn(e_k) dt                                                       (Eq. 11)
-    phi_hat_k = Proj(Gamma (Y_k^T e_k - sum_{1<=j<=k} (Y_j - Y_{j-1})^T e_j
+    phi_hat_k = Proj(Gamma N (Y_k^T e_k - sum_{1<=j<=k} (Y_j - Y_{j-1})^T e_j
                              + sum_{j<k} Y_j^T Lambda e_j dt))                                  (Eq. 13)
 
 The sum of (Y_j - Y_{j-1})^T e_j is the exact discrete form of int dY^T/dt e. Y_k's U-columns use
@@ -34,8 +34,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.projection import project_ball
-from controller.reference import ReferenceModel, ReferencePropagator
+from controller.reference import ReferenceModel, ReferencePropagator, signal_rms
 from controller.regressor import Regressor
+
+GAMMA_SIGNAL_FLOOR = 1e-2
+"""Signals whose RMS is below this fraction of the largest are normalised as if they had it."""
 
 PAPER_PHI_BOUND = 1.0e3
 """Projection radius for the paper's gains: a choice (the paper gives none), about 3.5 times the true
@@ -61,7 +64,8 @@ def _positive_vector(name: str, value) -> np.ndarray:
 class RiseGains:
     """Gains of Eqs. (10)-(13): diagonal K, beta, Lambda as vectors (one entry per output), scalar Gamma.
 
-    `Gamma` multiplies the identity of the p-dimensional parameter space; `phi_bound` is the projection
+    The adaptation gain matrix is `Gamma` times the controller's fixed diagonal normalisation N
+    (`gamma_normalisation`); `phi_bound` is the projection
     radius (||phi_hat|| <= phi_bound). With `self_tune`, K and beta are the constants k_c, beta_c of
     Eqs. (37)-(38).
     """
@@ -90,7 +94,7 @@ class RiseGains:
     @classmethod
     def paper(cls) -> RiseGains:
         """Eq. (44): beta = diag(72.4, 81, 79.6, 80.8), K = diag(300, 300.03, 300, 300.1), Lambda = 2 I,
-        Gamma = 2 (the paper's 2 I was in its 300-parameter space; here it is 2 I in our 54)."""
+        Gamma = 2 (the paper's 2 I was in its 300-parameter space; here it is 2 N in our 54)."""
         return cls(K=(300.0, 300.03, 300.0, 300.1), beta=(72.4, 81.0, 79.6, 80.8),
                    Lambda=(2.0, 2.0, 2.0, 2.0), Gamma=2.0, phi_bound=PAPER_PHI_BOUND)
 
@@ -130,6 +134,24 @@ class RiseState:
     beta: np.ndarray
 
 
+def gamma_normalisation(reference: ReferenceModel, regressor: Regressor) -> np.ndarray:
+    """The diagonal N of the adaptation gain matrix Gamma N (p,).
+
+    The paper's Gamma = 2 I lives in its own 300-parameter scaling; ours has Theta-slots whose signals
+    w_j differ by four orders of magnitude in RMS (d beta_m/dt ~ 8, d theta_m/dt ~ 1e-3), so one scalar
+    would adapt some parameters 1e7 times faster than others. Each Theta-slot of signal w_j is therefore
+    scaled by 1 / max(rms(w_j), GAMMA_SIGNAL_FLOOR * max rms)^2, with the RMS taken along the reference
+    trajectory (`signal_rms`): known to the controller, no plant knowledge. The U-slots keep 1, and so
+    does everything when the reference trajectory is identically zero.
+    """
+    rms = signal_rms(reference)
+    floor = GAMMA_SIGNAL_FLOOR * rms.max()
+    theta_scale = 1.0 / np.maximum(rms, floor) ** 2 if floor > 0 else np.ones_like(rms)
+    scale = np.concatenate((np.tile(theta_scale, regressor.m), np.ones(regressor.p - regressor.n_theta)))
+    scale.flags.writeable = False
+    return scale
+
+
 class RiseController:
     """The law of Eqs. (10)-(13) at a fixed period `dt_s` (s). Knows C, D (diagonal +-1) and the reference."""
 
@@ -156,6 +178,7 @@ class RiseController:
         self.adaptive = bool(adaptive)
         self.m, self.n = m, n
         self.regressor = Regressor(d, n)
+        self.gamma_scale = gamma_normalisation(reference, self.regressor)
         self._neg_d = -d
         # One matrix-vector product gives [x_m,k+1; w_k; y_m,k+1], w_k = [dx_m/dt; du_m/dt] at tick k,
         # from v = [x_m; u_m,k; du_m,k; u_m,k+1; du_m,k+1].
@@ -227,7 +250,8 @@ class RiseController:
             y_rate_e_sum = state.y_rate_e_sum
             if state.Y_prev is not None:
                 y_rate_e_sum = y_rate_e_sum + (y_t_e - state.Y_prev.T @ e)
-            phi_hat = project_ball(g.Gamma * (y_t_e - y_rate_e_sum + state.y_lambda_e_int), g.phi_bound)
+            phi_hat = project_ball(g.Gamma * self.gamma_scale * (y_t_e - y_rate_e_sum + state.y_lambda_e_int),
+                                   g.phi_bound)
             y_lambda_e_int = state.y_lambda_e_int + y_t @ (lam * e * dt)
             y_phi_int = state.y_phi_int + (Y @ phi_hat) * dt
         else:

@@ -27,7 +27,7 @@ from cosim.flight import fly
 from cosim.metrics import steady_state_mask
 
 DURATION_S = 30.0
-X0_SPREAD = np.array([2.0, 0.05, 0.1, 0.05, 0.05, 0.1, 0.1, 0.05])
+X0_SPREAD = np.array([0.5, 0.02, 0.05, 0.02, 0.02, 0.05, 0.05, 0.02])
 """Half-widths of the uniform initial-state spread: m/s, rad, rad/s, rad, rad, rad/s, rad/s, rad."""
 TABLE3_ROWS = (("robust", 20.0), ("adaptive", 20.0), ("adaptive", 10.0), ("adaptive", 5.0), ("adaptive", 1.0))
 TABLE3_K, TABLE3_LAMBDA = 100.0, 2.0

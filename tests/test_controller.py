@@ -156,7 +156,7 @@ def test_adaptive_sums_against_literal_equations():
         Y = np.array([-a * x_m, 0.0])
         if y_prev is not None:
             rate_sum = rate_sum + (Y - y_prev) * e
-        phi = g.Gamma * (Y * e - rate_sum + lam_int)
+        phi = g.Gamma * ctrl.gamma_scale * (Y * e - rate_sum + lam_int)
         u_expected = -(g.K[0] * (e - e0 + g.Lambda[0] * e_int) + pi + yphi_int)
         u, state = ctrl.step(state, np.array([y]))
         # The only difference is the rounding of exp(A_m dt) by the Taylor expm: ~1e-15 relative.
@@ -234,3 +234,24 @@ def test_same_inputs_same_outputs():
         if isinstance(a, np.ndarray):
             np.testing.assert_array_equal(a, b)
     assert np.all(np.isfinite(u1))
+
+
+def test_gamma_normalisation_gives_unit_rms_signals():
+    """Theta-slots scale by 1/rms(w_j)^2 of the paper's reference trajectory, floored at 1 % of the largest."""
+    from controller.reference import paper_reference_model, signal_rms
+    from controller.rise import GAMMA_SIGNAL_FLOOR, gamma_normalisation
+    from controller.regressor import Regressor
+
+    ref = paper_reference_model()
+    reg = Regressor(np.ones(4), 8)
+    scale = gamma_normalisation(ref, reg)
+    rms = signal_rms(ref)
+    assert scale.shape == (54,)
+    strong = rms >= GAMMA_SIGNAL_FLOOR * rms.max()
+    for row in range(4):
+        block = scale[row * 12:(row + 1) * 12]
+        np.testing.assert_allclose(block[strong] * rms[strong] ** 2, 1.0, rtol=1e-12)  # unit RMS after scaling
+        np.testing.assert_allclose(block[~strong], 1.0 / (GAMMA_SIGNAL_FLOOR * rms.max()) ** 2, rtol=1e-12)
+    np.testing.assert_array_equal(scale[48:], 1.0)  # the U slots are not scaled
+    # the paper's reference: d beta_m/dt has RMS ~ 8.4 and d theta_m/dt ~ 1.4e-3 (four orders apart)
+    assert rms[4] == pytest.approx(8.46, rel=0.01) and rms[3] == pytest.approx(1.4e-3, rel=0.02)

@@ -22,7 +22,9 @@ DT_S = 1e-3
 
 
 def _gains(beta: float) -> RiseGains:
-    return RiseGains(K=(100.0,) * 4, beta=(beta,) * 4, Lambda=(2.0,) * 4, Gamma=2.0, phi_bound=1e4)
+    # Gamma = 10 times the controller's signal normalisation; on this plant 30 already makes the discrete
+    # adaptation loop diverge at 1 kHz, and 2 adapts too slowly to show the effect within 6 s.
+    return RiseGains(K=(100.0,) * 4, beta=(beta,) * 4, Lambda=(2.0,) * 4, Gamma=10.0, phi_bound=1e4)
 
 
 def _plant(seed: int):
