@@ -18,8 +18,8 @@ from cosim.bridge import rate_ratio
 from cosim.disturbances import DIRECTIONS_NED, CosineGust
 from cosim.errors import UsageError
 
-DEFAULT_CONTROL_RATE_HZ = 500.0
-DEFAULT_FDM_RATE_HZ = 1000.0
+DEFAULT_CONTROL_RATE_HZ = 1000.0
+DEFAULT_FDM_RATE_HZ = 2000.0
 PLANTS = ("jsbsim", "paper")
 CONTROLLERS = ("rise-adaptive", "rise")
 TURBULENCE_LEVELS = ("light", "moderate", "severe")

@@ -11,7 +11,7 @@ from cosim.disturbances import CosineGust
 from cosim.errors import UsageError
 from cosim.flight import build_loop, fly
 
-SHORT = FlightConfig(plant="paper", duration_s=2.0, gust=CosineGust(start_s=0.5),
+SHORT = FlightConfig(plant="paper", duration_s=2.0, steady_window_s=1.0, gust=CosineGust(start_s=0.5),
                      x0=(0.5, 0.01, 0.02, 0.01, 0.01, 0.02, 0.02, 0.01))
 
 
@@ -34,11 +34,11 @@ def test_same_seed_same_trace_bit_for_bit():
     assert not np.array_equal(a["y_meas"], c["y_meas"])  # another seed, other noise
 
 
-def test_zero_order_hold_and_tick_count():
+def test_time_is_the_integer_tick_times_dt():
     result = fly(SHORT)
     rec = result.recording
-    assert len(rec) == SHORT.n_ticks == 1000
-    np.testing.assert_array_equal(rec["t_s"], np.arange(1000) / 500.0)  # t = k dt from the integer tick
+    assert len(rec) == SHORT.n_ticks == 2000
+    np.testing.assert_array_equal(rec["t_s"], np.arange(2000) * SHORT.control_dt_s)  # t = k dt, no float sum
     assert result.outcome.status == "completed"
 
 
