@@ -7,6 +7,10 @@ Choices the paper leaves open, fixed here:
   slots `[v, alpha, q, theta, beta, p, r, phi]`; the noise of run i is seeded with `seed + i` too.
 - Table 1 (average maximum steady-state error) and Table 2 (average RMS error) average, over the runs,
   the per-run max |e| in the window and the per-run RMS of e, per output; the paper's gains (Eq. 44).
+  Table 1 is also flown without noise (`table1_noise_free`, same initial states): white noise of fixed
+  per-sample variance leaves a floor on the velocity error of about sigma_n sqrt(omega_c dt / 2) standard
+  deviation (omega_c = K_v b_vT ~ 43 rad/s, the velocity loop's bandwidth), so it is the noise-free
+  table that shows the asymptotic tracking the theorem promises.
 - Table 3: the mean squared error, over all four outputs, all ticks and all runs, for the five rows
   (robust beta = 20 I; adaptive beta = 20, 10, 5, 1 I), each with K = 100 I and Lambda = 2 I.
 Errors are measured on the true outputs (the controller sees the noisy ones).
@@ -15,6 +19,7 @@ Errors are measured on the true outputs (the controller sees the noisy ones).
 from __future__ import annotations
 
 import dataclasses
+import math
 from concurrent.futures import ProcessPoolExecutor
 from typing import Callable
 
@@ -67,10 +72,17 @@ def measure(config: FlightConfig, keep_recording: bool = False) -> dict:
     return out
 
 
+def job_count(runs: int) -> int:
+    """Flights in a study of `runs` runs per row: Table 1-2 with noise, Table 1 without, five Table 3 rows."""
+    return runs * (2 + len(TABLE3_ROWS))
+
+
 def run_study(base: FlightConfig, runs: int, seed: int, workers: int,
               progress: Callable[[], None] = lambda: None) -> dict:
     """All runs of Tables 1-3, spread over `workers` processes; results in a JSON-ready dict."""
     jobs = [run_config(base, i, seed) for i in range(runs)]
+    quiet = dataclasses.replace(base, snr_db=(math.inf,) * 4)
+    jobs += [run_config(quiet, i, seed) for i in range(runs)]
     for controller, beta in TABLE3_ROWS:
         name = "rise-adaptive" if controller == "adaptive" else "rise"
         jobs += [run_config(base, i, seed, name, table3_gains(beta)) for i in range(runs)]
@@ -80,16 +92,17 @@ def run_study(base: FlightConfig, runs: int, seed: int, workers: int,
             results.append(r)
             progress()
     failed = [(job, r) for job, r in zip(jobs, results) if r["status"] != "completed"]
-    main = results[:runs]
+    main, noise_free = results[:runs], results[runs:2 * runs]
     table1 = dict(zip(OUTPUT_NAMES, np.mean([r["max_ss"] for r in main], axis=0).tolist()))
+    table1_noise_free = dict(zip(OUTPUT_NAMES, np.mean([r["max_ss"] for r in noise_free], axis=0).tolist()))
     table2 = dict(zip(OUTPUT_NAMES, np.mean([r["rms"] for r in main], axis=0).tolist()))
     table3 = []
     for row, (controller, beta) in enumerate(TABLE3_ROWS):
-        chunk = results[runs * (row + 1): runs * (row + 2)]
+        chunk = results[runs * (row + 2): runs * (row + 3)]
         table3.append({"controller": controller, "beta": beta, "K": TABLE3_K, "Lambda": TABLE3_LAMBDA,
                        "mse": float(np.mean([r["mse"] for r in chunk])), "paper_mse": PAPER_TABLE3[row]})
     return {
-        "table1": table1, "table2": table2, "table3": table3,
+        "table1": table1, "table1_noise_free": table1_noise_free, "table2": table2, "table3": table3,
         "paper": {"table1": PAPER_TABLE1, "table2": PAPER_TABLE2, "table3": list(PAPER_TABLE3)},
         "failed_runs": [f"seed {job.seed}, {job.controller}: {r['message']}" for job, r in failed],
         "run_wall_s": [r["wall_s"] for r in results],

@@ -26,9 +26,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def format_tables(study: dict) -> str:
     paper = study["paper"]
     lines = ["Table 1: average maximum steady-state error (last 10 s of 30 s)",
-             f"{'output':<12}{'paper':>10}{'ours':>12}"]
+             f"{'output':<12}{'paper':>10}{'ours':>12}{'ours, no noise':>16}"]
     for name, value in study["table1"].items():
-        lines.append(f"{name:<12}{paper['table1'][name]:>10.2e}{value:>12.2e}")
+        lines.append(f"{name:<12}{paper['table1'][name]:>10.2e}{value:>12.2e}"
+                     f"{study['table1_noise_free'][name]:>16.2e}")
     lines += ["", "Table 2: average RMS error", f"{'output':<12}{'paper':>10}{'ours':>12}"]
     for name, value in study["table2"].items():
         lines.append(f"{name:<12}{paper['table2'][name]:>10.3f}{value:>12.3f}")
@@ -44,7 +45,7 @@ def format_tables(study: dict) -> str:
 def run(args) -> int:
     from tqdm import tqdm
 
-    from cosim.paper_experiment import TABLE3_ROWS, run_study
+    from cosim.paper_experiment import job_count, run_study
 
     if args.runs < 1:
         raise UsageError(f"--runs must be at least 1, got {args.runs}")
@@ -52,7 +53,7 @@ def run(args) -> int:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
     base = cfg.FlightConfig(plant="paper", control_rate_hz=args.control_rate_hz,
                             fdm_rate_hz=args.fdm_rate_hz).validate()
-    total = args.runs * (1 + len(TABLE3_ROWS))
+    total = job_count(args.runs)
     wall0 = time.perf_counter()
     with tqdm(total=total, unit="run", desc="cosim paper", file=sys.stderr, leave=False) as bar:
         study = run_study(base, args.runs, args.seed, args.workers, progress=bar.update)
