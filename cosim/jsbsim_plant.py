@@ -51,6 +51,7 @@ class JSBSimPlant:
         tick.rates_body_rps[:] = (s.p_rps, s.q_rps, s.r_rps)
         tick.accel_body_mps2[:] = s.accel_body_mps2
         tick.velocity_ned_mps[:] = s.velocity_ned_mps
+        tick.wind_ned_mps[:] = s.wind_ned_mps
         tick.groundspeed_mps = float(np.hypot(s.velocity_ned_mps[0], s.velocity_ned_mps[1]))
         tick.climb_rate_mps = -float(s.velocity_ned_mps[2])
         tick.altitude_m, tick.lat_deg, tick.lon_deg = s.altitude_m, s.lat_deg, s.lon_deg

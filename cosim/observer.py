@@ -38,6 +38,8 @@ class Tick:
     beta: np.ndarray = field(default_factory=lambda: np.zeros(4))
     phi_norm: float = 0.0
     gust_down_mps: float = 0.0
+    wind_ned_mps: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    """The wind the plant applied over its last step (NED, m/s; JSBSim's own total wind)."""
     alpha_rad: float = 0.0
     beta_rad: float = 0.0
     airspeed_mps: float = 0.0

@@ -51,7 +51,7 @@ class PaperPlant:
         self.trim_theta_rad = trim_theta_rad
         self.home_lat_deg, self.home_lon_deg, self.home_alt_m = HOME_LAT_DEG, HOME_LON_DEG, paper_data.ALTITUDE_M
         self._bu = np.zeros(8)
-        self._w_down_mps = 0.0
+        self._wind_ned_mps = np.zeros(3)
         self._gust = np.zeros(8)
         self._xdot = np.zeros(8)
         self.position_ned_m = np.array([0.0, 0.0, -paper_data.ALTITUDE_M])
@@ -61,8 +61,8 @@ class PaperPlant:
         self._bu = self.B @ u_paper
 
     def set_wind_ned_mps(self, wind_ned_mps: np.ndarray) -> None:
-        self._w_down_mps = float(wind_ned_mps[2])
-        self._gust[:4] = (self._w_down_mps / paper_data.V0_MPS) * paper_data.GUST_VECTOR
+        self._wind_ned_mps = wind_ned_mps
+        self._gust[:4] = (float(wind_ned_mps[2]) / paper_data.V0_MPS) * paper_data.GUST_VECTOR
 
     def _rhs(self, x: np.ndarray) -> np.ndarray:
         dx = self.A @ x + self._bu + self._gust
@@ -109,6 +109,7 @@ class PaperPlant:
         tick.rates_body_rps[:] = (p, q, r)
         vel = self._velocity_ned_mps()
         tick.velocity_ned_mps[:] = vel
+        tick.wind_ned_mps[:] = self._wind_ned_mps
         tick.groundspeed_mps = float(np.hypot(vel[0], vel[1]))
         tick.climb_rate_mps = -vel[2]
         tick.position_ned_m[:] = self.position_ned_m
