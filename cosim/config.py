@@ -3,7 +3,8 @@
 Defaults (the embedded default of `cosim fly --gust`): the JSBSim stand-in trimmed at 25 m/s and 60 m,
 30 s of the paper's reference manoeuvre, the paper's gains (Eq. 44) with the RISE-adaptive law, the
 controller at `DEFAULT_CONTROL_RATE_HZ` and JSBSim at `DEFAULT_FDM_RATE_HZ`, 20 dB noise on the
-velocity measurement, seed 0. The steady-state window is the last `steady_window_s` seconds.
+velocity measurement, seed 0. The steady-state window is the last `steady_window_s` seconds; by
+default the last third of the run, at most 10 s (20-30 s of the default flight).
 """
 
 from __future__ import annotations
@@ -46,7 +47,12 @@ class FlightConfig:
     speed: float = 0.0
     x0: tuple[float, ...] = (0.0,) * 8
     """Initial state perturbation `[v, alpha, q, theta, beta, p, r, phi]` (paper plant only)."""
-    steady_window_s: float = 10.0
+    steady_window_s: float | None = None
+
+    @property
+    def window_s(self) -> float:
+        """Length of the steady-state window (s)."""
+        return min(10.0, self.duration_s / 3.0) if self.steady_window_s is None else self.steady_window_s
 
     @property
     def control_dt_s(self) -> float:
@@ -75,8 +81,8 @@ class FlightConfig:
                 raise UsageError("an SNR must be a number of dB or 'inf' (no noise), got NaN")
         if len(self.x0) != 8 or not all(math.isfinite(v) for v in self.x0):
             raise UsageError("the initial state needs 8 finite numbers [v, alpha, q, theta, beta, p, r, phi]")
-        if not (math.isfinite(self.steady_window_s) and 0 < self.steady_window_s <= self.duration_s):
-            raise UsageError(f"the steady-state window must lie in (0, duration], got {self.steady_window_s} s")
+        if not (math.isfinite(self.window_s) and 0 < self.window_s <= self.duration_s):
+            raise UsageError(f"the steady-state window must lie in (0, duration], got {self.window_s} s")
         if self.gust is not None:
             self._validate_gust(self.gust)
         return self

@@ -1,7 +1,7 @@
 """The figures a flight is judged by, computed from its recording.
 
 - `rms_error`: root mean square of the true tracking error `e = y - y_m` over the whole run, per output.
-- `max_steady_state_error`: max |e| over the steady-state window, the last `steady_window_s` seconds
+- `max_steady_state_error`: max |e| over the steady-state window, the last `FlightConfig.window_s` seconds
   of the configured duration (None when the run stopped before the window began).
 - `control_effort_rms`: RMS of the applied input perturbation per input (paper units).
 - `saturation_pct`: share of ticks at which an input was clipped at its limit.
@@ -19,7 +19,7 @@ from cosim.recorder import Recording
 
 def steady_state_mask(t_s: np.ndarray, config: FlightConfig) -> np.ndarray:
     """True on the ticks of the steady-state window `[duration - steady_window_s, duration)`."""
-    return t_s >= config.duration_s - config.steady_window_s - 0.5 * config.control_dt_s
+    return t_s >= config.duration_s - config.window_s - 0.5 * config.control_dt_s
 
 
 def _per(names, values) -> dict:
@@ -36,7 +36,7 @@ def summarize(recording: Recording, config: FlightConfig, wall_s: float) -> dict
         "status": outcome.status,
         "message": outcome.message,
         "sim_time_s": sim_s,
-        "steady_window_s": [config.duration_s - config.steady_window_s, config.duration_s],
+        "steady_window_s": [config.duration_s - config.window_s, config.duration_s],
         "rms_error": _per(OUTPUT_NAMES, np.sqrt(np.mean(e ** 2, axis=0))),
         "max_steady_state_error": _per(OUTPUT_NAMES, max_ss),
         "control_effort_rms": _per(INPUT_NAMES, np.sqrt(np.mean(recording["u_applied"] ** 2, axis=0))),

@@ -11,7 +11,7 @@ from cosim.disturbances import CosineGust
 from cosim.errors import UsageError
 from cosim.flight import build_loop, fly
 
-SHORT = FlightConfig(plant="paper", duration_s=2.0, steady_window_s=1.0, gust=CosineGust(start_s=0.5),
+SHORT = FlightConfig(plant="paper", duration_s=2.0, gust=CosineGust(start_s=0.5),
                      x0=(0.5, 0.01, 0.02, 0.01, 0.01, 0.02, 0.02, 0.01))
 
 

@@ -1,0 +1,99 @@
+"""`cosim fly` on the JSBSim stand-in: the gust JSBSim sees, settling after it, determinism, bad input, faults."""
+
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.cli import main
+from cosim.config import FlightConfig
+from cosim.disturbances import CosineGust
+from cosim.flight import fly
+
+GUST = CosineGust(start_s=4.0)
+QUIET = (float("inf"),) * 4
+
+
+@pytest.fixture(scope="module")
+def gust_flight():
+    """8 s on JSBSim, the paper's downdraft from t = 4 s (after the thrust-saturating climb-in), no noise."""
+    return fly(FlightConfig(duration_s=8.0, gust=GUST, snr_db=QUIET))
+
+
+def test_jsbsim_sees_the_analytic_gust(gust_flight):
+    rec, cfg = gust_flight.recording, gust_flight.config
+    ratio = int(cfg.fdm_rate_hz / cfg.control_rate_hz)
+    fdm_dt = 1.0 / cfg.fdm_rate_hz
+    # distance flown, integrated here independently of the loop: each tick's airspeed over its FDM steps;
+    # at tick k JSBSim has applied the wind of FDM step n = k * ratio - 1, flown for n - start steps
+    start = int(round(GUST.start_s / fdm_dt))
+    steps_flown = np.arange(len(rec)) * ratio - 1 - start
+    per_step = np.repeat(rec["airspeed_mps"], ratio) * fdm_dt
+    cumulative = np.concatenate(([0.0], np.cumsum(per_step)))
+    last_step = np.clip(start + steps_flown, start, None)  # FDM step n whose wind JSBSim applied
+    distance = cumulative[last_step + 1] - cumulative[start + 1]  # sum of V dt over steps start+1 .. n
+    expected = np.where((steps_flown >= 0) & (distance <= 2 * GUST.length_m),
+                        0.5 * GUST.magnitude_mps * (1 - np.cos(np.pi * distance / GUST.length_m)), 0.0)
+    seen = rec["wind_ned_mps"][:, 2]
+    # JSBSim stores wind in ft/s as a double: the round trip through feet costs ~1e-15 relative; 1e-9 m/s
+    # leaves room for the summation order of the distance only
+    np.testing.assert_allclose(seen, expected, atol=1e-9)
+    assert seen.max() == pytest.approx(10.12, abs=0.01)  # the peak is reached (sampled at 1 kHz)
+    np.testing.assert_allclose(rec["wind_ned_mps"][:, :2], 0.0, atol=1e-12)  # a pure downdraft (trim leaves 1e-14)
+
+
+def test_errors_settle_after_the_gust(gust_flight):
+    rec = gust_flight.recording
+    late = rec["t_s"] >= 5.2 + 1.5  # the gust ends at 4 + 2H/V ~ 5.2 s; 1.5 s (3 / Lambda) to settle
+    # bounds: 5e-3 rad/s and 5e-3 m/s, ten times the 4-6e-4 noise-free steady-state floor of the paper's
+    # gains at 1 kHz (the chattering of beta Sgn(e)); during the gust the errors reach ~1e-1
+    assert np.max(np.abs(rec["e"][late]), axis=0).max() < 5e-3
+    assert np.max(np.abs(rec["e"][(rec["t_s"] > 4.0) & (rec["t_s"] < 5.2)])) > 1e-2  # the gust did hit
+
+
+def test_jsbsim_same_seed_same_trace_with_turbulence():
+    cfg = FlightConfig(duration_s=1.0, turbulence="moderate", seed=7)
+    a, b = fly(cfg).recording, fly(cfg).recording
+    for name in a.channels:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    c = fly(dataclasses.replace(cfg, seed=8)).recording
+    assert not np.array_equal(a["y"], c["y"])
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["fly", "--control-rate-hz", "300"], "whole multiple"),
+    (["fly", "--duration", "-1"], "--duration"),
+    (["fly", "--aircraft", "nosuch"], "osprey"),
+    (["fly", "--snr-db", "v=nan"], "NaN"),
+    (["fly", "--snr-db", "x=20"], "q, v, p, r"),
+    (["fly", "--rerun", "bogus"], "--rerun"),
+    (["fly", "--mavlink", "bogus"], "--mavlink"),
+    (["fly", "--turbulence", "hurricane"], "light"),
+    (["fly", "--gust", "--gust-magnitude-mps", "inf"], "--gust-magnitude-mps"),
+    (["paper", "--runs", "0"], "--runs"),
+])
+def test_bad_input_is_one_line_and_exit_2(argv, needle, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv + ["--mavlink", "off"] if argv[0] == "fly" and "--mavlink" not in argv else argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err and "Traceback" not in err
+
+
+def test_divergence_exits_1_and_keeps_json_and_rrd(tmp_path):
+    # 100 Hz is far below the rate the paper's gains need on this plant (about 300 Hz): it must diverge
+    argv = [sys.executable, "-m", "cosim.cli", "fly", "--plant", "paper", "--control-rate-hz", "100",
+            "--fdm-rate-hz", "1000", "--duration", "3", "--mavlink", "off", "--rerun", "save=run.rrd",
+            "--json", "out.json", "--plots", "plots"]
+    proc = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1, proc.stderr
+    assert "diverged at t =" in proc.stderr and "Traceback" not in proc.stderr
+    summary = json.loads((tmp_path / "out.json").read_text())
+    assert summary["status"] == "diverged" and 0 < summary["sim_time_s"] < 3.0
+    assert (tmp_path / "plots" / "outputs.png").stat().st_size > 0
+    verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", "run.rrd"],
+                            cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert verify.returncode == 0, verify.stderr
