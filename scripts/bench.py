@@ -16,7 +16,9 @@ aircraft loading, trim and the loop's construction (`cosim.flight.build_loop`) a
 whole `run_study` call is timed (process-pool start-up included: it is part of what a user waits for).
 Peak memory is the growth of the subprocess's peak resident set (`resource` ru_maxrss) from just before
 to just after the timed part; for `d` the largest worker's peak RSS is reported too.
-FDM steps/s count JSBSim (or paper-plant) steps; the real-time factor is simulated s / wall s.
+FDM steps/s count JSBSim (or paper-plant) steps; the real-time factor is simulated s / wall s. The ratios
+b1/a, b2/a, c/a compare wall time per simulated second, so they stay fair when a flight stops early
+(the loop stops on divergence; the table says so, and the figures then cover the seconds flown).
 
 Usage: python scripts/bench.py [--json PATH] [--reps N] [--mc-reps N]
 
@@ -84,10 +86,9 @@ def _flight(plant: str, control_rate_hz: float | None) -> dict:
     wall0 = time.perf_counter()
     outcome = loop.run()
     wall_s = time.perf_counter() - wall0
-    if outcome.status != "completed":
-        raise SystemExit(f"benchmark flight did not complete: {outcome.message}")
-    return {"wall_s": wall_s, "fdm_steps": loop.n_ticks * loop.ratio, "ticks": loop.n_ticks, "sim_s": SIM_S,
-            "rss_growth_mb": _peak_rss_mb() - rss0}
+    done = outcome.ticks_done
+    return {"wall_s": wall_s, "fdm_steps": done * loop.ratio, "ticks": done, "sim_s": done * loop.control_dt_s,
+            "rss_growth_mb": _peak_rss_mb() - rss0, "status": outcome.status, "message": outcome.message}
 
 
 def _monte_carlo(workers: int) -> dict:
@@ -129,9 +130,14 @@ def _measure_in_subprocess(case: str) -> dict:
 def _summarise(samples: list[dict]) -> dict:
     wall = statistics.median(s["wall_s"] for s in samples)
     first = samples[0]
+    if any(s["sim_s"] != first["sim_s"] for s in samples):
+        raise SystemExit("repeated measurements of one case flew different lengths: the loop is not deterministic")
     out = {"reps": len(samples), "wall_s_median": wall, "wall_s_all": [s["wall_s"] for s in samples],
            "sim_s": first["sim_s"], "realtime_factor": first["sim_s"] / wall,
+           "wall_s_per_sim_s": wall / first["sim_s"],
            "peak_rss_growth_mb": max(s["rss_growth_mb"] for s in samples)}
+    if "status" in first:
+        out["status"], out["message"] = first["status"], first["message"]
     if "fdm_steps" in first:
         out["fdm_steps"] = first["fdm_steps"]
         out["fdm_steps_per_s"] = first["fdm_steps"] / wall
@@ -167,8 +173,8 @@ def main(argv: list[str] | None = None) -> int:
             samples[case].append(_measure_in_subprocess(case))
         print(f"round {i + 1}/{len(rounds)} done", file=sys.stderr)
     results = {case: _summarise(s) for case, s in samples.items() if s}
-    a = results["a"]["wall_s_median"]
-    ratios = {f"{case}/a": results[case]["wall_s_median"] / a for case in ("b1", "b2", "c")}
+    a = results["a"]["wall_s_per_sim_s"]
+    ratios = {f"{case}/a": results[case]["wall_s_per_sim_s"] / a for case in ("b1", "b2", "c")}
     if "d1" in results:
         ratios["monte_carlo_speedup"] = results["d1"]["wall_s_median"] / results["dN"]["wall_s_median"]
     report = {"sim_s": SIM_S, "cpu_count": os.cpu_count(), "python": sys.version.split()[0],
@@ -191,7 +197,10 @@ def format_table(report: dict) -> str:
         lines.append(f"{case:<5}{r['label']:<52}{r['reps']:>5}{r['wall_s_median']:>9.3f}{steps}{runs}"
                      f"{r['realtime_factor']:>8.1f}{tick}{r['peak_rss_growth_mb']:>9.1f}")
     lines.append("(us/tick for case a: us per JSBSim step; RSS+: peak-RSS growth during the timed part)")
-    lines.append("ratios of wall time: " + ", ".join(f"{k} = {v:.2f}" for k, v in report["ratios"].items()))
+    for case, r in report["cases"].items():
+        if r.get("status", "completed") != "completed":
+            lines.append(f"note: {case} stopped early ({r['message']}); its figures cover {r['sim_s']:.3f} s")
+    lines.append("ratios of wall time per simulated second: " + ", ".join(f"{k} = {v:.2f}" for k, v in report["ratios"].items()))
     return "\n".join(lines)
 
 
