@@ -73,3 +73,24 @@ def test_gain_change_is_applied_between_ticks_and_recorded():
     K = recorder.recording["K"]
     assert K[100, 1] == pytest.approx(300.03) and K[101, 1] == 150.0  # in force from the next tick
     assert [(c.k, c.name, c.accepted) for c in outcome.gain_changes] == [(101, "K_2", True), (101, "BETA_1", False)]
+
+
+def test_ctrl_c_stops_the_run_and_keeps_the_data():
+    loop, recorder = build_loop(SHORT, [])
+
+    class PressCtrlC:
+        def on_start(self, run):
+            pass
+
+        def on_tick(self, tick):
+            if tick.k == 50:
+                raise KeyboardInterrupt
+
+        def on_end(self, outcome):
+            self.outcome = outcome
+
+    presser = PressCtrlC()
+    loop.observers.append(presser)  # after the recorder: tick 50 is recorded before the interrupt
+    outcome = loop.run()
+    assert outcome.status == "interrupted" and presser.outcome is outcome
+    assert len(recorder.recording) == 51 and recorder.recording.outcome is outcome
