@@ -8,6 +8,7 @@ possible otherwise. A progress bar runs when not in real time.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import math
 import os
@@ -86,7 +87,7 @@ def build_observers(args, config):
         observers.append(MavlinkSink(url))
     live = target.kind in ("spawn", "connect") or url is not None
     speed = (1.0 if live else 0.0) if args.speed is None else args.speed
-    return observers, dataclasses.replace(config, speed=speed), target
+    return observers, dataclasses.replace(config, speed=speed)
 
 
 def run(args) -> int:
@@ -96,11 +97,15 @@ def run(args) -> int:
     config = config_from_args(args)
     if args.plots is not None and args.plots.exists() and not args.plots.is_dir():
         raise UsageError(f"--plots {args.plots} exists and is not a folder")
-    observers, config, target = build_observers(args, config)
-    progress = _progress_bar(config) if config.speed == 0 else None
-    result = fly(config, observers, progress=progress and progress.update_to)
-    if progress:
-        progress.close()
+    observers, config = build_observers(args, config)
+    if config.speed > 0:
+        print(f"flying {config.duration_s:g} s at x{config.speed:g} real time (a live viewer or ground station is "
+              f"attached; --speed 0 runs as fast as possible)", file=sys.stderr)
+    if config.speed == 0:
+        with _progress_bar(config) as update:
+            result = fly(config, observers, progress=update)
+    else:
+        result = fly(config, observers)
     summary = summarize(result.recording, config, result.wall_s)
     summary["settings"] = settings_of(config)
     print(format_summary(summary))
@@ -112,8 +117,6 @@ def run(args) -> int:
 
         paths = write_plots(result.recording, args.plots, title=f"cosim fly --plant {config.plant}")
         print(f"plots written to {args.plots}/ ({', '.join(p.name for p in paths)})")
-    if target.kind == "save":
-        print(f"open the recording with: rerun {target.path}")
     if result.outcome.status != "completed":
         print(f"cosim fly: {result.outcome.message}; the data up to then were kept", file=sys.stderr)
         return 1
@@ -132,11 +135,16 @@ def settings_of(config: cfg.FlightConfig) -> dict:
     return out
 
 
+@contextlib.contextmanager
 def _progress_bar(config: cfg.FlightConfig):
+    """A tqdm bar over the ticks; yields the per-tick callback (it redraws every 0.5 % of the run)."""
     from tqdm import tqdm
 
-    bar = tqdm(total=config.n_ticks, unit="tick", unit_scale=True, desc=f"fly {config.plant}", leave=False,
-               mininterval=0.5, file=sys.stderr)
     step = max(1, config.n_ticks // 200)
-    bar.update_to = lambda k: bar.update(step) if (k + 1) % step == 0 else None
-    return bar
+    with tqdm(total=config.n_ticks, unit="tick", unit_scale=True, desc=f"fly {config.plant}", leave=False,
+              mininterval=0.5, file=sys.stderr) as bar:
+        def update(k: int) -> None:
+            if (k + 1) % step == 0:
+                bar.update(step)
+
+        yield update
