@@ -18,6 +18,7 @@ from controller import RiseGains
 from cosim.bridge import rate_ratio
 from cosim.disturbances import DIRECTIONS_NED, CosineGust
 from cosim.errors import UsageError
+from cosim.fdm import KNOWN_AIRCRAFT
 
 DEFAULT_CONTROL_RATE_HZ = 1000.0
 DEFAULT_FDM_RATE_HZ = 2000.0
@@ -65,6 +66,7 @@ class FlightConfig:
     def validate(self) -> "FlightConfig":
         """Raise `UsageError` naming the first bad value and what is allowed; returns self."""
         _choice("--plant", self.plant, PLANTS)
+        _choice("--aircraft", self.aircraft, KNOWN_AIRCRAFT)
         _choice("--controller", self.controller, CONTROLLERS)
         if self.turbulence is not None:
             _choice("--turbulence", self.turbulence, TURBULENCE_LEVELS)
