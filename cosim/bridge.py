@@ -102,13 +102,13 @@ class Loop:
         plant.sample(tick)
         tick.y[:] = plant.outputs()
         tick.y_ref[:] = ctrl.reference_output(self.state)
-        tick.y_meas[:] = tick.y + self.noise.sample(k, tick.y_ref)
+        np.add(tick.y, self.noise.sample(k, tick.y_ref), out=tick.y_meas)
         np.subtract(tick.y, tick.y_ref, out=tick.e)
         if self.gains.pending:
             self.state = dataclasses.replace(self.state, gains=self.gains.apply(k))
         u, self.state = ctrl.step(self.state, tick.y_meas)
         tick.u_cmd[:] = u
-        np.clip(u, plant.u_min, plant.u_max, out=tick.u_applied)
+        np.minimum(np.maximum(u, plant.u_min, out=tick.u_applied), plant.u_max, out=tick.u_applied)  # np.clip
         np.not_equal(tick.u_applied, tick.u_cmd, out=tick.saturated)
         plant.set_input(tick.u_applied)
         tick.K[:] = self.state.K
@@ -119,16 +119,20 @@ class Loop:
             obs.on_tick(tick)
 
     def _step_plant(self, k: int, airspeed_mps: float) -> None:
-        plant, gust = self.plant, self.gust
+        step, gust = self.plant.step, self.gust
+        if gust.gust is None:
+            for _ in range(self.ratio):
+                step()
+            return
+        set_wind, wind = self.plant.set_wind_ned_mps, gust.wind_ned_mps
         for n in range(k * self.ratio, (k + 1) * self.ratio):
-            if gust.gust is not None:
-                plant.set_wind_ned_mps(gust.wind_ned_mps(n, airspeed_mps))
-            plant.step()
+            set_wind(wind(n, airspeed_mps))
+            step()
 
 
 def _divergence(tick: Tick) -> str:
     """Why the run must stop, or '' when it may go on."""
-    if not (np.all(np.isfinite(tick.y)) and np.all(np.isfinite(tick.u_cmd))):
+    if not (all(map(math.isfinite, tick.y.tolist())) and all(map(math.isfinite, tick.u_cmd.tolist()))):
         return "a signal is not finite (NaN or inf)"
     if abs(tick.alpha_rad) > ALPHA_LIMIT_RAD:
         return f"alpha = {tick.alpha_rad:.3f} rad is outside the aero model's range of +/-{ALPHA_LIMIT_RAD} rad"

@@ -221,13 +221,13 @@ class JSBSimFDM:
 
     def set_controls_si(self, u_si: np.ndarray) -> None:
         """Absolute `[elevator_rad, thrust_n, aileron_rad, rudder_rad]` from the next step; the caller clips."""
-        for node, value in zip(self._cmd_nodes, np.asarray(u_si, dtype=float) * _CMD_PER_SI):
-            node.set_double_value(float(value))
+        for node, value in zip(self._cmd_nodes, (np.asarray(u_si, dtype=float) * _CMD_PER_SI).tolist()):
+            node.set_double_value(value)
 
     def set_wind_ned_mps(self, wind_ned_mps) -> None:
         """Steady wind (north, east, down; a downdraft is +down), m/s, applied from the next step."""
-        for node, value in zip(self._wind_nodes, np.asarray(wind_ned_mps, dtype=float)):
-            node.set_double_value(float(value) / M_PER_FT)
+        for node, value in zip(self._wind_nodes, np.asarray(wind_ned_mps, dtype=float).tolist()):
+            node.set_double_value(value / M_PER_FT)
 
     def set_turbulence(self, level: str | None, seed: int) -> None:
         """None (off) or 'light'/'moderate'/'severe' MIL-F-8785C turbulence; `seed` makes runs repeat."""
@@ -248,18 +248,23 @@ class JSBSimFDM:
         if not self._fdm.run():
             raise SimulationError("JSBSim stopped")
 
+    def sample_si(self) -> tuple[float, ...]:
+        """The current state as plain SI floats (the loop's fast path): `(airspeed_mps, alpha_rad, beta_rad,
+        p_rps, q_rps, r_rps, roll_rad, pitch_rad, yaw_rad, altitude_m, lat_deg, lon_deg, v_north_mps,
+        v_east_mps, v_down_mps, accel_x_mps2, accel_y_mps2, accel_z_mps2, wind_north_mps, wind_east_mps,
+        wind_down_mps, thrust_n)`; the fields of `FlightSample` in its order, vectors flattened."""
+        (vt, alpha, beta, p, q, r, phi, theta, psi, h, lat, lon, vn, ve, vd, fx, fy, fz, mass,
+         wn, we, wd, thrust) = [node.get_double_value() for node in self._sampled]
+        accel_scale = N_PER_LBF / (mass * KG_PER_SLUG)
+        return (vt * M_PER_FT, alpha, beta, p, q, r, phi, theta, psi, h * M_PER_FT, lat, lon,
+                vn * M_PER_FT, ve * M_PER_FT, vd * M_PER_FT, fx * accel_scale, fy * accel_scale, fz * accel_scale,
+                wn * M_PER_FT, we * M_PER_FT, wd * M_PER_FT, thrust * N_PER_LBF)
+
     def sample(self) -> FlightSample:
         """The current state in SI."""
-        (vt, alpha, beta, p, q, r, phi, theta, psi, h, lat, lon, vn, ve, vd, fx, fy, fz, mass,
-         wn, we, wd, thrust) = (node.get_double_value() for node in self._sampled)
-        accel_scale = N_PER_LBF / (mass * KG_PER_SLUG)
-        return FlightSample(
-            airspeed_mps=vt * M_PER_FT, alpha_rad=alpha, beta_rad=beta, p_rps=p, q_rps=q, r_rps=r,
-            roll_rad=phi, pitch_rad=theta, yaw_rad=psi, altitude_m=h * M_PER_FT, lat_deg=lat, lon_deg=lon,
-            velocity_ned_mps=np.array([vn, ve, vd]) * M_PER_FT,
-            accel_body_mps2=np.array([fx, fy, fz]) * accel_scale,
-            wind_ned_mps=np.array([wn, we, wd]) * M_PER_FT,
-            thrust_n=thrust * N_PER_LBF)
+        v = self.sample_si()
+        return FlightSample(*v[:12], velocity_ned_mps=np.array(v[12:15]), accel_body_mps2=np.array(v[15:18]),
+                            wind_ned_mps=np.array(v[18:21]), thrust_n=v[21])
 
     def paper_state(self, trim: TrimPoint) -> np.ndarray:
         """`[v, alpha, q, theta, beta, p, r, phi]` perturbation from `trim` (m/s, rad, rad/s, rad, ...)."""

@@ -27,9 +27,9 @@ class JSBSimPlant:
         self.trim_airspeed_mps = self.trim.airspeed_mps
         self.u_min = si_to_paper(self.fdm.U_MIN_SI - self.trim.u_si)
         self.u_max = si_to_paper(self.fdm.U_MAX_SI - self.trim.u_si)
-        self._sample = self.fdm.sample()
-        self.home_lat_deg, self.home_lon_deg = self._sample.lat_deg, self._sample.lon_deg
-        self.home_alt_m = self._sample.altitude_m
+        self._sample = self.fdm.sample_si()
+        self.home_lat_deg, self.home_lon_deg, self.home_alt_m = self._sample[10], self._sample[11], self._sample[9]
+        self._thrust_max_n = float(self.fdm.U_MAX_SI[1])
 
     def set_input(self, u_paper: np.ndarray) -> None:
         self.fdm.set_controls_si(self.trim.u_si + paper_to_si(u_paper))
@@ -42,19 +42,19 @@ class JSBSimPlant:
 
     def outputs(self) -> np.ndarray:
         s = self._sample
-        return np.array([s.q_rps, s.airspeed_mps - self.trim_airspeed_mps, s.p_rps, s.r_rps])
+        return np.array([s[4], s[0] - self.trim_airspeed_mps, s[3], s[5]])
 
     def sample(self, tick: Tick) -> None:
-        s = self._sample = self.fdm.sample()
-        tick.alpha_rad, tick.beta_rad, tick.airspeed_mps = s.alpha_rad, s.beta_rad, s.airspeed_mps
-        tick.roll_rad, tick.pitch_rad, tick.yaw_rad = s.roll_rad, s.pitch_rad, s.yaw_rad
-        tick.rates_body_rps[:] = (s.p_rps, s.q_rps, s.r_rps)
-        tick.accel_body_mps2[:] = s.accel_body_mps2
-        tick.velocity_ned_mps[:] = s.velocity_ned_mps
-        tick.wind_ned_mps[:] = s.wind_ned_mps
-        tick.groundspeed_mps = float(np.hypot(s.velocity_ned_mps[0], s.velocity_ned_mps[1]))
-        tick.climb_rate_mps = -float(s.velocity_ned_mps[2])
-        tick.altitude_m, tick.lat_deg, tick.lon_deg = s.altitude_m, s.lat_deg, s.lon_deg
-        tick.position_ned_m[:] = ned_from_geodetic(self.home_lat_deg, self.home_lon_deg, s.lat_deg, s.lon_deg,
-                                                   s.altitude_m)
-        tick.throttle_frac = float(s.thrust_n / self.fdm.U_MAX_SI[1])
+        s = self._sample = self.fdm.sample_si()
+        (tick.airspeed_mps, tick.alpha_rad, tick.beta_rad, p, q, r, tick.roll_rad, tick.pitch_rad, tick.yaw_rad,
+         altitude_m, lat_deg, lon_deg, vn, ve, vd) = s[:15]
+        tick.rates_body_rps[:] = (p, q, r)
+        tick.accel_body_mps2[:] = s[15:18]
+        tick.velocity_ned_mps[:] = (vn, ve, vd)
+        tick.wind_ned_mps[:] = s[18:21]
+        tick.groundspeed_mps = float(np.hypot(vn, ve))
+        tick.climb_rate_mps = -vd
+        tick.altitude_m, tick.lat_deg, tick.lon_deg = altitude_m, lat_deg, lon_deg
+        tick.position_ned_m[:] = ned_from_geodetic(self.home_lat_deg, self.home_lon_deg, lat_deg, lon_deg,
+                                                   altitude_m)
+        tick.throttle_frac = s[21] / self._thrust_max_n
