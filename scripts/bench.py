@@ -6,8 +6,10 @@ Cases (60 s of simulated time at the default FDM rate, `cosim.config.DEFAULT_FDM
   the default controller rate;
 - `b2` the same with the controller at the FDM rate (one tick per FDM step, the worst case);
 - `c`  the same flight as `b1` on the paper's linear plant (its step = 1 / FDM rate);
-- `d1`, `dN` the Monte Carlo of `cosim paper --runs 8` (`cosim.paper_experiment.run_study`) with 1 worker
-  and with `os.cpu_count()` workers.
+- `d1`, `dN` the Monte Carlo of `cosim paper --runs R` (`cosim.paper_experiment.run_study`, every table
+  row, 30 s per run) with 1 worker and with `os.cpu_count()` workers. R is `--mc-runs`, default 2: with
+  R = 8 (56 runs of 30 s) one round alone takes about five minutes on two cores, beyond this script's
+  budget; runs/s and the speed-up are per run, so they carry over to R = 8.
 
 Method: every measurement runs in a fresh subprocess; the cases are interleaved a b1 b2 c a b1 b2 c ...
 for `--reps` rounds (default 5; the Monte Carlo pair d1 dN for `--mc-reps` rounds, default 1, because
@@ -20,10 +22,28 @@ FDM steps/s count JSBSim (or paper-plant) steps; the real-time factor is simulat
 b1/a, b2/a, c/a compare wall time per simulated second, so they stay fair when a flight stops early
 (the loop stops on divergence; the table says so, and the figures then cover the seconds flown).
 
-Usage: python scripts/bench.py [--json PATH] [--reps N] [--mc-reps N]
+Usage: python scripts/bench.py [--json PATH] [--reps N] [--mc-reps N] [--mc-runs R]
 
-Profile (cProfile of case b1, controller 1 kHz, JSBSim 2 kHz; share of the loop's wall time):
-to be filled in.
+Profile of case b1 (controller 1 kHz, JSBSim 2 kHz, 20 s): cProfile for the ranking, then each
+component timed in place by perf_counter wrappers (their 0.13 us per call subtracted); us per controller
+tick (share of the tick):
+
+    component                          before          after
+    controller step (RISE + regressor) 33.5 (35 %)     35.0 (41 %)   ~45 numpy calls on 4- to 54-vectors
+    JSBSim steps (2 per tick)          11.9 (12 %)     12.2 (14 %)   the floor: 2 x 5 us, plus the call
+    plant sample (23 properties)       13.7 (14 %)      7.3 (9 %)    plain floats, no FlightSample
+    bridge glue (copies into Tick,     14.7 (15 %)     12.9 (15 %)   ~10 small numpy copies / ops
+      clip, saturation, gains, loop)
+    recorder (17 channels)              4.5 (5 %)       4.6 (5 %)    one row write per channel
+    sensor noise                        3.1 (3 %)       3.4 (4 %)
+    set input / set wind / gust         6.9 (7 %)       6.7 (8 %)
+    divergence check                    6.0 (6 %)       1.2 (1 %)    math.isfinite on lists
+    total                              96.9            85.8
+
+Outside the JSBSim floor the time is Python call overhead and about 1 us per tiny numpy operation;
+bit-for-bit equality rules out reordering the arithmetic (BLAS sums, numpy ufuncs), so the controller's
+matrix products and elementwise updates stay as numpy calls. Replacing the regressor's 0/+-1 products by
+gathers (fancy indexing) was exact but slower and was dropped.
 """
 
 from __future__ import annotations
@@ -39,7 +59,7 @@ import time
 from pathlib import Path
 
 SIM_S = 60.0
-MC_RUNS = 8
+MC_RUNS_DEFAULT = 2
 LOOP_CASES = ("a", "b1", "b2", "c")
 MC_CASES = ("d1", "dN")
 LABELS = {
@@ -47,8 +67,8 @@ LABELS = {
     "b1": "fly --gust, JSBSim, controller at default rate",
     "b2": "fly --gust, JSBSim, controller at FDM rate",
     "c": "fly --gust, paper plant, controller at default rate",
-    "d1": f"paper Monte Carlo, --runs {MC_RUNS}, 1 worker",
-    "dN": f"paper Monte Carlo, --runs {MC_RUNS}, {os.cpu_count()} workers",
+    "d1": "paper Monte Carlo, 1 worker",
+    "dN": f"paper Monte Carlo, {os.cpu_count()} workers",
 }
 
 
@@ -91,21 +111,22 @@ def _flight(plant: str, control_rate_hz: float | None) -> dict:
             "rss_growth_mb": _peak_rss_mb() - rss0, "status": outcome.status, "message": outcome.message}
 
 
-def _monte_carlo(workers: int) -> dict:
+def _monte_carlo(workers: int, runs: int) -> dict:
     from cosim.config import FlightConfig
-    from cosim.paper_experiment import run_study
+    from cosim.paper_experiment import DURATION_S, run_study
 
     base = FlightConfig(plant="paper").validate()
     rss0 = _peak_rss_mb()
     wall0 = time.perf_counter()
-    study = run_study(base, runs=MC_RUNS, seed=0, workers=workers)
+    study = run_study(base, runs=runs, seed=0, workers=workers)
     wall_s = time.perf_counter() - wall0
     n_runs = len(study["run_wall_s"])
-    return {"wall_s": wall_s, "runs": n_runs, "workers": workers, "sim_s": n_runs * 30.0,
+    return {"wall_s": wall_s, "runs": n_runs, "runs_per_row": runs, "workers": workers,
+            "sim_s": n_runs * DURATION_S,
             "rss_growth_mb": _peak_rss_mb() - rss0, "worker_peak_rss_mb": _peak_rss_mb(resource.RUSAGE_CHILDREN)}
 
 
-def run_case(case: str) -> dict:
+def run_case(case: str, mc_runs: int) -> dict:
     """One measurement of `case`, in this process."""
     from cosim.config import DEFAULT_FDM_RATE_HZ
 
@@ -118,12 +139,13 @@ def run_case(case: str) -> dict:
     if case == "c":
         return _flight("paper", None)
     if case in MC_CASES:
-        return _monte_carlo(1 if case == "d1" else (os.cpu_count() or 1))
+        return _monte_carlo(1 if case == "d1" else (os.cpu_count() or 1), mc_runs)
     raise SystemExit(f"unknown case {case!r}")
 
 
-def _measure_in_subprocess(case: str) -> dict:
-    out = subprocess.run([sys.executable, __file__, "--case", case], check=True, capture_output=True, text=True)
+def _measure_in_subprocess(case: str, mc_runs: int) -> dict:
+    out = subprocess.run([sys.executable, __file__, "--case", case, "--mc-runs", str(mc_runs)], check=True,
+                         capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -147,6 +169,7 @@ def _summarise(samples: list[dict]) -> dict:
         out["us_per_tick"] = 1e6 * wall / first["ticks"]
     if "runs" in first:
         out["runs"] = first["runs"]
+        out["runs_per_row"] = first["runs_per_row"]
         out["workers"] = first["workers"]
         out["runs_per_s"] = first["runs"] / wall
         out["worker_peak_rss_mb"] = max(s["worker_peak_rss_mb"] for s in samples)
@@ -158,19 +181,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=None, metavar="PATH", help="write every figure here")
     parser.add_argument("--reps", type=int, default=5, help="rounds of a b1 b2 c (medians over these)")
     parser.add_argument("--mc-reps", type=int, default=1, help="rounds of the Monte Carlo pair d1 dN (0: skip)")
+    parser.add_argument("--mc-runs", type=int, default=MC_RUNS_DEFAULT,
+                        help="Monte Carlo runs per table row (cosim paper --runs)")
     parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.case is not None:
-        print(json.dumps(run_case(args.case)))
+        print(json.dumps(run_case(args.case, args.mc_runs)))
         return 0
-    if args.reps < 1 or args.mc_reps < 0:
-        parser.error("--reps must be >= 1 and --mc-reps >= 0")
+    if args.reps < 1 or args.mc_reps < 0 or args.mc_runs < 1:
+        parser.error("--reps and --mc-runs must be >= 1, --mc-reps >= 0")
 
     samples: dict[str, list[dict]] = {case: [] for case in (*LOOP_CASES, *MC_CASES)}
     rounds = [LOOP_CASES] * args.reps + [MC_CASES] * args.mc_reps
     for i, cases in enumerate(rounds):
         for case in cases:
-            samples[case].append(_measure_in_subprocess(case))
+            samples[case].append(_measure_in_subprocess(case, args.mc_runs))
         print(f"round {i + 1}/{len(rounds)} done", file=sys.stderr)
     results = {case: _summarise(s) for case, s in samples.items() if s}
     a = results["a"]["wall_s_per_sim_s"]
@@ -187,14 +212,15 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def format_table(report: dict) -> str:
-    lines = [f"{'case':<5}{'what':<52}{'reps':>5}{'wall s':>9}{'steps/s':>11}{'runs/s':>8}{'x RT':>8}"
+    lines = [f"{'case':<5}{'what':<62}{'reps':>5}{'wall s':>9}{'steps/s':>11}{'runs/s':>8}{'x RT':>8}"
              f"{'us/tick':>9}{'RSS+ MB':>9}"]
     for case, r in report["cases"].items():
         steps = f"{r['fdm_steps_per_s']:>11.0f}" if "fdm_steps_per_s" in r else f"{'':>11}"
         runs = f"{r['runs_per_s']:>8.3f}" if "runs_per_s" in r else f"{'':>8}"
         tick = f"{r['us_per_tick']:>9.1f}" if "us_per_tick" in r else (
             f"{r['us_per_fdm_step']:>9.1f}" if "us_per_fdm_step" in r else f"{'':>9}")
-        lines.append(f"{case:<5}{r['label']:<52}{r['reps']:>5}{r['wall_s_median']:>9.3f}{steps}{runs}"
+        label = r["label"] + (f", --runs {r['runs_per_row']} ({r['runs']} runs)" if "runs" in r else "")
+        lines.append(f"{case:<5}{label:<62}{r['reps']:>5}{r['wall_s_median']:>9.3f}{steps}{runs}"
                      f"{r['realtime_factor']:>8.1f}{tick}{r['peak_rss_growth_mb']:>9.1f}")
     lines.append("(us/tick for case a: us per JSBSim step; RSS+: peak-RSS growth during the timed part)")
     for case, r in report["cases"].items():
