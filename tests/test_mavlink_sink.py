@@ -206,7 +206,7 @@ def test_every_stream_arrives_at_its_documented_rate(gcs, gains):
     print("measured rates (Hz):", {kind: round(rate, 2) for kind, rate in measured.items()})
     nominal = dict(STREAM_RATES_HZ)
     for kind, rate in measured.items():
-        # The brief's tolerance: each stream within 20 % of its documented rate, as seen by the peer.
+        # The issue's tolerance: each stream within 20 % of its documented rate, as seen by the peer.
         assert rate == pytest.approx(nominal[kind.split()[0]], rel=0.2), kind
     assert gcs.first_bytes == {0xFD}  # every datagram is a MAVLink 2 packet
 
@@ -236,7 +236,7 @@ def test_telemetry_values_match_the_ticks(driver):
         assert m.rollspeed == f32(tick.rates_body_rps[0])
     for m in positions:
         tick = tick_at(m.time_boot_ms)
-        # Integer millimetres: rounding leaves at most 0.5 mm; the brief allows 1 mm.
+        # Integer millimetres: rounding leaves at most 0.5 mm; the issue allows 1 mm.
         assert abs(m.alt - tick.altitude_m * 1000.0) <= 1.0
         assert abs(m.relative_alt - (tick.altitude_m - HOME_ALT_M) * 1000.0) <= 1.0
         # 1e-7 deg and cm/s units: rounding leaves at most half a unit.
