@@ -28,14 +28,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plant", default="jsbsim", help="jsbsim (the stand-in, default) or paper (Eq. 39-42)")
     p.add_argument("--aircraft", default="osprey", help="JSBSim config under aircraft/ (default osprey)")
     p.add_argument("--duration", type=float, default=30.0, metavar="S", help="simulated seconds (30)")
-    p.add_argument("--control-rate-hz", type=float, default=cfg.DEFAULT_CONTROL_RATE_HZ)
-    p.add_argument("--fdm-rate-hz", type=float, default=cfg.DEFAULT_FDM_RATE_HZ)
+    p.add_argument("--control-rate-hz", type=float, default=cfg.DEFAULT_CONTROL_RATE_HZ,
+                   help="controller rate (%(default)g; the paper's gains need >= 300)")
+    p.add_argument("--fdm-rate-hz", type=float, default=cfg.DEFAULT_FDM_RATE_HZ,
+                   help="JSBSim / plant rate, a whole multiple of the controller rate (%(default)g)")
     p.add_argument("--controller", default="rise-adaptive", help="rise-adaptive (default) or rise")
     p.add_argument("--self-tune", action="store_true", help="self-tuning K and beta, Eqs. (37)-(38)")
     p.add_argument("--gust", action="store_true", help="the paper's 1-cos gust (Eq. 42)")
-    p.add_argument("--gust-magnitude-mps", type=float, default=paper_data.GUST_U_DS_MPS)
-    p.add_argument("--gust-length-m", type=float, default=paper_data.GUST_H_M, help="H, gradient distance")
-    p.add_argument("--gust-start-s", type=float, default=GUST_START_S)
+    p.add_argument("--gust-magnitude-mps", type=float, default=paper_data.GUST_U_DS_MPS, help="U_ds (%(default)g)")
+    p.add_argument("--gust-length-m", type=float, default=paper_data.GUST_H_M,
+                   help="H, the distance to the peak (%(default)g)")
+    p.add_argument("--gust-start-s", type=float, default=GUST_START_S, help="sim time it starts (%(default)g)")
     p.add_argument("--gust-direction", default="down", help="|".join(DIRECTIONS_NED) + " (air motion)")
     p.add_argument("--turbulence", default=None, help="light|moderate|severe (JSBSim Milspec/Tustin)")
     p.add_argument("--snr-db", action="append", default=[], metavar="CH=DB",
