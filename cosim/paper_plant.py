@@ -15,10 +15,13 @@ hold). The plant is smooth between steps, so RK4's local error O(dt^5) is neglig
 fastest eigenvalue (|lambda| ~ 13 /s: |lambda dt|^5 / 120 ~ 3e-12).
 
 Kinematics for telemetry (position, heading, altitude, specific force) are integrated alongside with
-small-angle formulas; they are outputs only and never feed back into `x`.
+small-angle formulas; they are outputs only and never feed back into `x`. Scalar sines and cosines use
+`math` (the C library's, as numpy's float64 sin/cos are; a numpy call per scalar costs ~1 us).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from scipy.linalg import block_diag
@@ -66,8 +69,8 @@ class PaperPlant:
 
     def _rhs(self, x: np.ndarray) -> np.ndarray:
         dx = self.A @ x + self._bu + self._gust
-        dx[0] -= paper_data.GRAVITY_MPS2 * np.sin(x[3])
-        dx[4] += paper_data.F_LAT_BANK_GAIN * np.sin(x[7])
+        dx[0] -= paper_data.GRAVITY_MPS2 * math.sin(x[3])
+        dx[4] += paper_data.F_LAT_BANK_GAIN * math.sin(x[7])
         return dx
 
     def step(self) -> None:
@@ -81,24 +84,24 @@ class PaperPlant:
         self.x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
     def _integrate_kinematics(self) -> None:
-        self.position_ned_m += self.dt_s * self._velocity_ned_mps()
-        _, _, q, theta, _, _, r, phi = self.x
+        v, alpha, q, theta, _, _, r, phi = self.x.tolist()
+        self.position_ned_m += self.dt_s * self._velocity_ned_mps(v, alpha, theta)
         pitch = self.trim_theta_rad + theta
-        self.yaw_rad += self.dt_s * (q * np.sin(phi) + r * np.cos(phi)) / np.cos(pitch)
+        self.yaw_rad += self.dt_s * (q * math.sin(phi) + r * math.cos(phi)) / math.cos(pitch)
 
-    def _velocity_ned_mps(self) -> np.ndarray:
-        v, alpha, _, theta = self.x[:4]
+    def _velocity_ned_mps(self, v: float, alpha: float, theta: float) -> np.ndarray:
+        """NED velocity (m/s) from the state slots v, alpha, theta (plain floats)."""
         gamma = (self.trim_theta_rad + theta) - (self.trim_alpha_rad + alpha)
         speed = self.trim_airspeed_mps + v
-        horizontal = speed * np.cos(gamma)
-        return np.array([horizontal * np.cos(self.yaw_rad), horizontal * np.sin(self.yaw_rad),
-                         -speed * np.sin(gamma)])
+        horizontal = speed * math.cos(gamma)
+        return np.array([horizontal * math.cos(self.yaw_rad), horizontal * math.sin(self.yaw_rad),
+                         -speed * math.sin(gamma)])
 
     def outputs(self) -> np.ndarray:
         return PAPER_C @ self.x
 
     def sample(self, tick: Tick) -> None:
-        v, alpha, q, theta, beta, p, r, phi = self.x
+        v, alpha, q, theta, beta, p, r, phi = self.x.tolist()
         g = paper_data.GRAVITY_MPS2
         pitch = self.trim_theta_rad + theta
         speed = self.trim_airspeed_mps + v
@@ -107,7 +110,7 @@ class PaperPlant:
         tick.airspeed_mps = speed
         tick.roll_rad, tick.pitch_rad, tick.yaw_rad = phi, pitch, self.yaw_rad
         tick.rates_body_rps[:] = (p, q, r)
-        vel = self._velocity_ned_mps()
+        vel = self._velocity_ned_mps(v, alpha, theta)
         tick.velocity_ned_mps[:] = vel
         tick.wind_ned_mps[:] = self._wind_ned_mps
         tick.groundspeed_mps = float(np.hypot(vel[0], vel[1]))
@@ -117,7 +120,7 @@ class PaperPlant:
         tick.lat_deg, tick.lon_deg = geodetic_from_ned(self.home_lat_deg, self.home_lon_deg,
                                                        self.position_ned_m[0], self.position_ned_m[1])
         xd = self._xdot
-        tick.accel_body_mps2[:] = (xd[0] + g * np.sin(pitch),
-                                   speed * (xd[4] + r) - g * np.cos(pitch) * np.sin(phi),
-                                   speed * (xd[1] - q) - g * np.cos(pitch) * np.cos(phi))
+        tick.accel_body_mps2[:] = (xd[0] + g * math.sin(pitch),
+                                   speed * (xd[4] + r) - g * math.cos(pitch) * math.sin(phi),
+                                   speed * (xd[1] - q) - g * math.cos(pitch) * math.cos(phi))
         tick.throttle_frac = 0.0  # the paper plant has no throttle, only a thrust perturbation
