@@ -19,7 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -60,6 +60,7 @@ class Loop:
     n_ticks: int
     observers: list[Observer]
     speed: float = 0.0
+    _wind_sent: np.ndarray | None = field(default=None, init=False, repr=False)
 
     def run_info(self) -> RunInfo:
         p = self.plant
@@ -124,9 +125,12 @@ class Loop:
             for _ in range(self.ratio):
                 step()
             return
-        set_wind, wind = self.plant.set_wind_ned_mps, gust.wind_ned_mps
+        set_wind, wind_at = self.plant.set_wind_ned_mps, gust.wind_ned_mps
         for n in range(k * self.ratio, (k + 1) * self.ratio):
-            set_wind(wind(n, airspeed_mps))
+            wind = wind_at(n, airspeed_mps)
+            if wind is not self._wind_sent:  # the tracker hands out one array while the air is calm
+                set_wind(wind)
+                self._wind_sent = wind
             step()
 
 

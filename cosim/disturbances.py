@@ -15,6 +15,7 @@ tick k is `sqrt(P_k / 10**(snr_db / 10))`. An SNR of +inf switches a channel off
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,7 +48,7 @@ class CosineGust:
         """Gust speed after `distance_m` metres flown into it (0 before and after)."""
         if distance_m < 0.0 or distance_m > 2.0 * self.length_m:
             return 0.0
-        return 0.5 * self.magnitude_mps * (1.0 - np.cos(np.pi * distance_m / self.length_m))
+        return 0.5 * self.magnitude_mps * (1.0 - math.cos(math.pi * distance_m / self.length_m))
 
     @property
     def unit_ned(self) -> np.ndarray:
@@ -64,6 +65,8 @@ class GustTracker:
         self.distance_m = 0.0
         self.speed_mps = 0.0
         self._unit = np.zeros(3) if gust is None else gust.unit_ned
+        self._calm = self._unit * 0.0
+        self._calm.flags.writeable = False
 
     @property
     def down_mps(self) -> float:
@@ -71,13 +74,14 @@ class GustTracker:
         return self.speed_mps * self._unit[2]
 
     def wind_ned_mps(self, fdm_step: int, airspeed_mps: float) -> np.ndarray:
-        """Wind to apply over FDM step `fdm_step` (integer), given the current airspeed."""
+        """Wind to apply over FDM step `fdm_step` (integer), given the current airspeed. Outside the gust it
+        is one and the same read-only zero array, so a caller may skip re-sending an unchanged wind."""
         if self.gust is None or fdm_step < self.start_step:
-            return self._unit * 0.0
+            return self._calm
         if fdm_step > self.start_step:
             self.distance_m += airspeed_mps * self.fdm_dt_s
         self.speed_mps = self.gust.speed_mps(self.distance_m)
-        return self._unit * self.speed_mps
+        return self._calm if self.speed_mps == 0.0 else self._unit * self.speed_mps
 
 
 class SensorNoise:
