@@ -21,29 +21,35 @@ to just after the timed part; for `d` the largest worker's peak RSS is reported 
 FDM steps/s count JSBSim (or paper-plant) steps; the real-time factor is simulated s / wall s. The ratios
 b1/a, b2/a, c/a compare wall time per simulated second, so they stay fair when a flight stops early
 (the loop stops on divergence; the table says so, and the figures then cover the seconds flown).
+The short floor (about half a second) varies most from round to round on a shared machine, so the
+ratios of the fastest rounds are given beside the ratios of the medians.
 
 Usage: python scripts/bench.py [--json PATH] [--reps N] [--mc-reps N] [--mc-runs R]
 
 Profile of case b1 (controller 1 kHz, JSBSim 2 kHz, 20 s): cProfile for the ranking, then each
-component timed in place by perf_counter wrappers (their 0.13 us per call subtracted); us per controller
-tick (share of the tick):
+component timed in place by perf_counter wrappers (their 0.12 us per call subtracted; the wrappers' call
+overhead still inflates the totals by a few us); us per controller tick (share of the tick):
 
     component                          before          after
-    controller step (RISE + regressor) 33.5 (35 %)     35.0 (41 %)   ~45 numpy calls on 4- to 54-vectors
-    JSBSim steps (2 per tick)          11.9 (12 %)     12.2 (14 %)   the floor: 2 x 5 us, plus the call
-    plant sample (23 properties)       13.7 (14 %)      7.3 (9 %)    plain floats, no FlightSample
-    bridge glue (copies into Tick,     14.7 (15 %)     12.9 (15 %)   ~10 small numpy copies / ops
+    controller step (RISE + regressor) 33.5 (35 %)     32.7 (43 %)   ~45 numpy calls on 4- to 54-vectors
+    JSBSim steps (2 per tick)          11.9 (12 %)     11.3 (15 %)   the floor: 2 x 4-5 us, plus the call
+    plant sample (23 properties)       13.7 (14 %)      6.9 (9 %)    plain floats, no FlightSample
+    bridge glue (copies into Tick,     14.7 (15 %)     11.9 (15 %)   ~12 small numpy copies / ops
       clip, saturation, gains, loop)
-    recorder (17 channels)              4.5 (5 %)       4.6 (5 %)    one row write per channel
-    sensor noise                        3.1 (3 %)       3.4 (4 %)
-    set input / set wind / gust         6.9 (7 %)       6.7 (8 %)
-    divergence check                    6.0 (6 %)       1.2 (1 %)    math.isfinite on lists
-    total                              96.9            85.8
+    recorder (17 channels)              4.5 (5 %)       4.2 (5 %)    one row write per channel
+    sensor noise                        3.1 (3 %)       3.1 (4 %)
+    set input / set wind / gust         6.9 (7 %)       3.1 (4 %)    the wind is sent only when it changes
+    divergence check                    6.0 (6 %)       1.1 (1 %)    math.isfinite on lists
+    plant outputs                       0.6 (1 %)       0.6 (1 %)
+    total                              96.9            76.9
 
-Outside the JSBSim floor the time is Python call overhead and about 1 us per tiny numpy operation;
-bit-for-bit equality rules out reordering the arithmetic (BLAS sums, numpy ufuncs), so the controller's
-matrix products and elementwise updates stay as numpy calls. Replacing the regressor's 0/+-1 products by
-gathers (fancy indexing) was exact but slower and was dropped.
+Case c (paper plant): its two RK4 steps per tick went from 41.1 to 32.3 us (scalar sin/cos and the
+telemetry kinematics on plain floats); the rest of its tick is the b1 column above.
+
+Outside the JSBSim floor the time is Python call overhead and 0.3-0.8 us per tiny numpy operation.
+Bit-for-bit equality rules out reordering the arithmetic or replacing BLAS products (which may fuse
+multiply-adds) by Python float sums, so the controller's ~45 numpy calls per tick stay; replacing the
+regressor's 0/+-1 products by gathers (fancy indexing) was exact but slower and was dropped.
 """
 
 from __future__ import annotations
@@ -156,7 +162,7 @@ def _summarise(samples: list[dict]) -> dict:
         raise SystemExit("repeated measurements of one case flew different lengths: the loop is not deterministic")
     out = {"reps": len(samples), "wall_s_median": wall, "wall_s_all": [s["wall_s"] for s in samples],
            "sim_s": first["sim_s"], "realtime_factor": first["sim_s"] / wall,
-           "wall_s_per_sim_s": wall / first["sim_s"],
+           "wall_s_per_sim_s": wall / first["sim_s"], "wall_s_min": min(s["wall_s"] for s in samples),
            "peak_rss_growth_mb": max(s["rss_growth_mb"] for s in samples)}
     if "status" in first:
         out["status"], out["message"] = first["status"], first["message"]
@@ -200,6 +206,9 @@ def main(argv: list[str] | None = None) -> int:
     results = {case: _summarise(s) for case, s in samples.items() if s}
     a = results["a"]["wall_s_per_sim_s"]
     ratios = {f"{case}/a": results[case]["wall_s_per_sim_s"] / a for case in ("b1", "b2", "c")}
+    a_min = results["a"]["wall_s_min"] / results["a"]["sim_s"]
+    ratios.update({f"{case}/a (fastest rounds)": results[case]["wall_s_min"] / results[case]["sim_s"] / a_min
+                   for case in ("b1", "b2", "c")})
     if "d1" in results:
         ratios["monte_carlo_speedup"] = results["d1"]["wall_s_median"] / results["dN"]["wall_s_median"]
     report = {"sim_s": SIM_S, "cpu_count": os.cpu_count(), "python": sys.version.split()[0],
