@@ -8,8 +8,8 @@ Cases (60 s of simulated time at the default FDM rate, `cosim.config.DEFAULT_FDM
 - `c`  the same flight as `b1` on the paper's linear plant (its step = 1 / FDM rate);
 - `d1`, `dN` the Monte Carlo of `cosim paper --runs R` (`cosim.paper_experiment.run_study`, every table
   row, 30 s per run) with 1 worker and with `os.cpu_count()` workers. R is `--mc-runs`, default 2: with
-  R = 8 (56 runs of 30 s) one round alone takes about five minutes on two cores, beyond this script's
-  budget; runs/s and the speed-up are per run, so they carry over to R = 8.
+  R = 8 (56 runs of 30 s) one round alone takes about four minutes on two cores (150 s + 96 s measured),
+  too much for this script's five-minute budget; runs/s and the speed-up are per run, so they carry over.
 
 Method: every measurement runs in a fresh subprocess; the cases are interleaved a b1 b2 c a b1 b2 c ...
 for `--reps` rounds (default 5; the Monte Carlo pair d1 dN for `--mc-reps` rounds, default 1, because
