@@ -32,7 +32,7 @@ def format_tables(study: dict) -> str:
                      f"{study['table1_noise_free'][name]:>16.2e}")
     lines += ["", "Table 2: average RMS error", f"{'output':<12}{'paper':>10}{'ours':>12}"]
     for name, value in study["table2"].items():
-        lines.append(f"{name:<12}{paper['table2'][name]:>10.3f}{value:>12.3f}")
+        lines.append(f"{name:<12}{paper['table2'][name]:>10.3f}{value:>12.2e}")
     lines += ["", "Table 3: mean squared error, K = 100 I, Lambda = 2 I",
               f"{'controller':<12}{'beta':>6}{'paper':>10}{'ours':>12}"]
     for row in study["table3"]:
