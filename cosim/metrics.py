@@ -6,6 +6,9 @@
 - `control_effort_rms`: RMS of the applied input perturbation per input (paper units).
 - `saturation_pct`: share of ticks at which an input was clipped at its limit.
 - `gust_peak_mps`: the largest gust speed seen; `wall_s` and `realtime_factor` (sim time / wall time).
+- `gust_settling_s`: per output, the seconds from the gust's onset until |e| stays below `SETTLE_BOUNDS`
+  for `SETTLE_HOLD_S` (None if it never does, or there was no gust); the paper's gust lasts 2H/V = 1.22 s.
+  `gust_peak_error`: max |e| per output while the gust blows.
 Errors use the true outputs, not the noisy measurements the controller sees.
 """
 
@@ -15,6 +18,35 @@ import numpy as np
 
 from cosim.config import INPUT_NAMES, OUTPUT_NAMES, FlightConfig
 from cosim.recorder import Recording
+
+
+SETTLE_BOUNDS = np.array([5e-3, 5e-2, 5e-3, 5e-3])
+"""|e| bounds for settling, `[q rad/s, v m/s, p rad/s, r rad/s]`: ten times the 4-6e-4 noise-free steady
+error of the paper's gains at 1 kHz for the rates, three times the 1.6e-2 floor that 20 dB velocity noise
+leaves on v."""
+SETTLE_HOLD_S = 2.0
+
+
+def gust_peak_error(recording: Recording) -> np.ndarray | None:
+    """Per output: max |e| over the ticks where the gust is nonzero (None without a gust)."""
+    gusty = np.flatnonzero(recording["gust_down_mps"])
+    return None if gusty.size == 0 else np.max(np.abs(recording["e"][gusty[0]:gusty[-1] + 1]), axis=0)
+
+
+def gust_settling_s(recording: Recording, hold_ticks: int) -> np.ndarray | None:
+    """Per output: time from the gust's first nonzero tick until |e| < SETTLE_BOUNDS for `hold_ticks` on end."""
+    gusty = np.flatnonzero(recording["gust_down_mps"])
+    if gusty.size == 0:
+        return None
+    start = gusty[0]
+    t_s, over = recording["t_s"], np.abs(recording["e"][start:]) >= SETTLE_BOUNDS
+    settled = []
+    for channel in over.T:
+        # counts[i] = violations in ticks i .. i + hold - 1
+        counts = np.convolve(channel, np.ones(hold_ticks, dtype=int), mode="valid")
+        quiet = np.flatnonzero(counts == 0)
+        settled.append(None if quiet.size == 0 else float(t_s[start + quiet[0]] - t_s[start]))
+    return np.array(settled, dtype=object)
 
 
 def steady_state_mask(t_s: np.ndarray, config: FlightConfig) -> np.ndarray:
@@ -32,6 +64,7 @@ def summarize(recording: Recording, config: FlightConfig, wall_s: float) -> dict
     sim_s = len(recording) * config.control_dt_s
     max_ss = np.max(np.abs(e[window]), axis=0) if window.any() else [None] * 4
     outcome = recording.outcome
+    settling = gust_settling_s(recording, int(round(SETTLE_HOLD_S / config.control_dt_s)))
     return {
         "status": outcome.status,
         "message": outcome.message,
@@ -42,6 +75,9 @@ def summarize(recording: Recording, config: FlightConfig, wall_s: float) -> dict
         "control_effort_rms": _per(INPUT_NAMES, np.sqrt(np.mean(recording["u_applied"] ** 2, axis=0))),
         "saturation_pct": _per(INPUT_NAMES, 100.0 * np.mean(recording["saturated"], axis=0)),
         "gust_peak_mps": float(np.max(np.abs(recording["gust_down_mps"]), initial=0.0)),
+        "gust_settling_s": None if settling is None else _per(OUTPUT_NAMES, settling),
+        "gust_peak_error": None if settling is None else _per(OUTPUT_NAMES, gust_peak_error(recording)),
+        "settle_bounds": _per(OUTPUT_NAMES, SETTLE_BOUNDS),
         "wall_s": wall_s,
         "realtime_factor": sim_s / wall_s if wall_s > 0 else None,
         "gain_changes": [vars(c) for c in outcome.gain_changes],
@@ -55,6 +91,12 @@ def format_summary(summary: dict) -> str:
     for name in OUTPUT_NAMES:
         ss = summary["max_steady_state_error"][name]
         lines.append(f"{name:<12}{summary['rms_error'][name]:>12.3e}{'-' if ss is None else f'{ss:.3e}':>12}")
+    settle = summary["gust_settling_s"]
+    if settle is not None:
+        lines.append(f"{'gust':<12}{'peak |e|':>12}{'bound':>8}  settled (|e| < bound for {SETTLE_HOLD_S:g} s)")
+        for n in OUTPUT_NAMES:
+            lines.append(f"{n:<12}{summary['gust_peak_error'][n]:>12.3e}{summary['settle_bounds'][n]:>8g}  " +
+                         ("never" if settle[n] is None else f"{settle[n]:.2f} s after its onset"))
     lines.append(f"{'input':<14}{'RMS':>10}{'saturated':>11}")
     for name in INPUT_NAMES:
         lines.append(f"{name:<14}{summary['control_effort_rms'][name]:>10.3f}"

@@ -97,3 +97,13 @@ def test_divergence_exits_1_and_keeps_json_and_rrd(tmp_path):
     verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", "run.rrd"],
                             cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert verify.returncode == 0, verify.stderr
+
+
+def test_summary_reports_settling_after_the_gust(gust_flight):
+    from cosim.metrics import summarize
+
+    summary = summarize(gust_flight.recording, gust_flight.config, gust_flight.wall_s)
+    settle, peak, bound = summary["gust_settling_s"], summary["gust_peak_error"], summary["settle_bounds"]
+    assert peak["velocity"] > bound["velocity"]  # the gust pushes v out of its bound (0.56 m/s measured) ...
+    # ... and every output is back inside within 1.5 s of the onset: the gust itself lasts 1.22 s at 25 m/s
+    assert all(settle[name] is not None and settle[name] <= 1.5 for name in settle), settle
