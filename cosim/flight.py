@@ -20,7 +20,7 @@ from cosim.bridge import Loop, rate_ratio
 from cosim.config import FlightConfig
 from cosim.disturbances import GustTracker, SensorNoise
 from cosim.gains import ControllerGains
-from cosim.linearize import load_linear_model
+from cosim.linearize import LinearModel, load_linear_model
 from cosim.observer import Observer, Outcome
 from cosim.paper_plant import PaperPlant
 from cosim.plants import Plant
@@ -35,10 +35,10 @@ class FlightResult:
     config: FlightConfig
 
 
-def build_plant(config: FlightConfig) -> Plant:
-    """The plant `config.plant` names, trimmed (JSBSim) or at its initial perturbation (paper)."""
+def build_plant(config: FlightConfig, model: LinearModel) -> Plant:
+    """The plant `config.plant` names, trimmed (JSBSim) or at its initial perturbation (paper, whose B_lon
+    and trim come from the stand-in's linear `model`)."""
     if config.plant == "paper":
-        model = load_linear_model(config.aircraft)
         return PaperPlant(model.B[:4, :2], dt_s=1.0 / config.fdm_rate_hz, x0=np.array(config.x0),
                           trim_alpha_rad=model.trim.alpha_rad, trim_theta_rad=model.trim.theta_rad)
     from cosim.jsbsim_plant import JSBSimPlant
@@ -47,17 +47,17 @@ def build_plant(config: FlightConfig) -> Plant:
                        turbulence=config.turbulence, seed=config.seed)
 
 
-def nominal_sign_matrix(aircraft: str) -> np.ndarray:
+def nominal_sign_matrix(model: LinearModel) -> np.ndarray:
     """D of the SDU decomposition of the nominal C B: the only plant knowledge the controller gets."""
-    model = load_linear_model(aircraft)
     return sdu_decompose(PAPER_C @ model.B)[1]
 
 
 def build_loop(config: FlightConfig, observers: Sequence[Observer]) -> tuple[Loop, Recorder]:
     """The loop of one flight, with a `Recorder` appended to the observers."""
     config.validate()
-    plant = build_plant(config)
-    controller = RiseController(C=PAPER_C, D=nominal_sign_matrix(config.aircraft),
+    model = load_linear_model(config.aircraft)
+    plant = build_plant(config, model)
+    controller = RiseController(C=PAPER_C, D=nominal_sign_matrix(model),
                                 reference=paper_reference_model(), dt_s=config.control_dt_s,
                                 adaptive=config.adaptive)
     state = controller.initial_state(plant.outputs(), config.gains)

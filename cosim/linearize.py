@@ -14,6 +14,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from cosim import paper_data
+from cosim.config import INPUT_NAMES
 from cosim.errors import SimulationError
 from cosim.fdm import AIRCRAFT_DIR, JSBSimFDM, TrimPoint
 from cosim.units import PAPER_PER_SI
@@ -33,7 +34,6 @@ EIGEN_ABSOLUTE_TOLERANCE = 0.05
 LARGE = 0.5
 LON, LAT = slice(0, 4), slice(4, 8)
 STATE_NAMES = ("v", "alpha", "q", "theta", "beta", "p", "r", "phi")
-INPUT_NAMES = ("elevator_deg", "thrust_n", "aileron_deg", "rudder_deg")
 
 
 @dataclass(frozen=True)

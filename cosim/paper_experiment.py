@@ -1,7 +1,7 @@
 """The paper's Monte Carlo study (Section 5, Tables 1-3), flown on its own linear plant through the bridge.
 
 Choices the paper leaves open, fixed here:
-- Run length 30 s (`DURATION_S`); the steady-state window is the last 10 s (20-30 s).
+- Run length 30 s (`DURATION_S`); the steady-state window is the last 10 s (`STEADY_WINDOW_S`, 20-30 s).
 - The gust of Eq. (42) starts at t = 10 s in every run; 20 dB noise on the velocity measurement.
 - Initial states: run i draws `x0 ~ U(-X0_SPREAD, +X0_SPREAD)` per slot, from `numpy.random.default_rng(seed + i)`,
   slots `[v, alpha, q, theta, beta, p, r, phi]`; the noise of run i is seeded with `seed + i` too.
@@ -32,6 +32,7 @@ from cosim.flight import fly
 from cosim.metrics import steady_state_mask
 
 DURATION_S = 30.0
+STEADY_WINDOW_S = 10.0
 X0_SPREAD = np.array([0.5, 0.02, 0.05, 0.02, 0.02, 0.05, 0.05, 0.02])
 """Half-widths of the uniform initial-state spread: m/s, rad, rad/s, rad, rad, rad/s, rad/s, rad."""
 TABLE3_ROWS = (("robust", 20.0), ("adaptive", 20.0), ("adaptive", 10.0), ("adaptive", 5.0), ("adaptive", 1.0))
@@ -50,7 +51,7 @@ def run_config(base: FlightConfig, run: int, seed: int, controller: str = "rise-
                gains: RiseGains | None = None) -> FlightConfig:
     return dataclasses.replace(base, plant="paper", controller=controller, gains=gains or base.gains,
                                x0=initial_state(seed + run), seed=seed + run, gust=CosineGust(),
-                               duration_s=DURATION_S, steady_window_s=10.0, speed=0.0)
+                               duration_s=DURATION_S, steady_window_s=STEADY_WINDOW_S, speed=0.0)
 
 
 def table3_gains(beta: float) -> RiseGains:

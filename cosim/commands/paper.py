@@ -75,12 +75,13 @@ def run(args) -> int:
 
 
 def _settings(base: cfg.FlightConfig, args, wall_s: float) -> dict:
-    from cosim.paper_experiment import DURATION_S, X0_SPREAD
+    from cosim.disturbances import GUST_START_S
+    from cosim.linearize import STATE_NAMES
+    from cosim.paper_experiment import DURATION_S, STEADY_WINDOW_S, X0_SPREAD
 
     return {"runs": args.runs, "seed": args.seed, "workers": args.workers,
             "control_rate_hz": base.control_rate_hz, "plant_step_s": 1.0 / base.fdm_rate_hz,
-            "duration_s": DURATION_S, "steady_window_s": [DURATION_S - 10.0, DURATION_S],
-            "gust_start_s": 10.0, "snr_db": list(base.snr_db),
-            "initial_spread_half_width": dict(zip(("v", "alpha", "q", "theta", "beta", "p", "r", "phi"),
-                                                  X0_SPREAD.tolist())),
+            "duration_s": DURATION_S, "steady_window_s": [DURATION_S - STEADY_WINDOW_S, DURATION_S],
+            "gust_start_s": GUST_START_S, "snr_db": list(base.snr_db),
+            "initial_spread_half_width": dict(zip(STATE_NAMES, X0_SPREAD.tolist())),
             "integrator": "RK4 with zero-order-hold input", "wall_s": wall_s}
