@@ -21,24 +21,29 @@ from typing import Callable, Protocol
 import numpy as np
 
 
+def _zeros(n: int, dtype=float):
+    """A dataclass field defaulting to a fresh `np.zeros(n)`."""
+    return field(default_factory=lambda: np.zeros(n, dtype=dtype))
+
+
 @dataclass
 class Tick:
     """The loop's state after controller tick `k` (time `t_s = k * dt_s`). Reused between calls."""
 
     k: int = 0
     t_s: float = 0.0
-    y: np.ndarray = field(default_factory=lambda: np.zeros(4))
-    y_meas: np.ndarray = field(default_factory=lambda: np.zeros(4))
-    y_ref: np.ndarray = field(default_factory=lambda: np.zeros(4))
-    e: np.ndarray = field(default_factory=lambda: np.zeros(4))
-    u_cmd: np.ndarray = field(default_factory=lambda: np.zeros(4))
-    u_applied: np.ndarray = field(default_factory=lambda: np.zeros(4))
-    saturated: np.ndarray = field(default_factory=lambda: np.zeros(4, dtype=bool))
-    K: np.ndarray = field(default_factory=lambda: np.zeros(4))
-    beta: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    y: np.ndarray = _zeros(4)
+    y_meas: np.ndarray = _zeros(4)
+    y_ref: np.ndarray = _zeros(4)
+    e: np.ndarray = _zeros(4)
+    u_cmd: np.ndarray = _zeros(4)
+    u_applied: np.ndarray = _zeros(4)
+    saturated: np.ndarray = _zeros(4, bool)
+    K: np.ndarray = _zeros(4)
+    beta: np.ndarray = _zeros(4)
     phi_norm: float = 0.0
     gust_down_mps: float = 0.0
-    wind_ned_mps: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    wind_ned_mps: np.ndarray = _zeros(3)
     """The wind the plant applied over its last step (NED, m/s; JSBSim's own total wind)."""
     alpha_rad: float = 0.0
     beta_rad: float = 0.0
@@ -49,10 +54,10 @@ class Tick:
     roll_rad: float = 0.0
     pitch_rad: float = 0.0
     yaw_rad: float = 0.0
-    rates_body_rps: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    accel_body_mps2: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    position_ned_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    velocity_ned_mps: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    rates_body_rps: np.ndarray = _zeros(3)
+    accel_body_mps2: np.ndarray = _zeros(3)
+    position_ned_m: np.ndarray = _zeros(3)
+    velocity_ned_mps: np.ndarray = _zeros(3)
     lat_deg: float = 0.0
     lon_deg: float = 0.0
     throttle_frac: float = 0.0
