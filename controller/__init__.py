@@ -7,7 +7,6 @@ from controller.projection import project_ball
 from controller.reference import (
     PAPER_A_M,
     PAPER_B_M,
-    PAPER_C,
     ReferenceModel,
     ReferencePropagator,
     paper_reference_input,
@@ -15,11 +14,11 @@ from controller.reference import (
     paper_reference_model,
 )
 from controller.regressor import Regressor, pack_parameters, regressor_size
-from controller.rise import RiseController, RiseGains, RiseState
+from controller.rise import RiseController, RiseGains, RiseState, RiseTelemetry
 from controller.sdu import SDUError, sdu_decompose
 
 __all__ = [
-    "PAPER_A_M", "PAPER_B_M", "PAPER_C", "ReferenceModel", "ReferencePropagator", "paper_reference_input",
+    "PAPER_A_M", "PAPER_B_M", "ReferenceModel", "ReferencePropagator", "paper_reference_input",
     "paper_reference_input_rate", "paper_reference_model", "Regressor", "pack_parameters", "regressor_size",
-    "RiseController", "RiseGains", "RiseState", "SDUError", "sdu_decompose", "project_ball",
+    "RiseController", "RiseGains", "RiseState", "RiseTelemetry", "SDUError", "sdu_decompose", "project_ball",
 ]

@@ -42,14 +42,6 @@ PAPER_B_LATM = np.array([
     [0.0, 0.5],
     [0.0, 0.0],
 ])
-PAPER_C_LON = np.array([
-    [0.0, 0.0, 1.0, 0.0],
-    [1.0, 0.0, 0.0, 0.0],
-])
-PAPER_C_LAT = np.array([
-    [0.0, 1.0, 0.0, 0.0],
-    [0.0, 0.0, 1.0, 0.0],
-])
 
 
 def _block_diag(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -61,10 +53,7 @@ def _block_diag(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 PAPER_A_M = _block_diag(PAPER_A_LONM, PAPER_A_LATM)
 PAPER_B_M = _block_diag(PAPER_B_LONM, PAPER_B_LATM)
-PAPER_C = _block_diag(PAPER_C_LON, PAPER_C_LAT)
-"""The output matrix, y = C x = [q, v, p, r]: the one definition of C in the project."""
-
-for _m in (PAPER_A_M, PAPER_B_M, PAPER_C):
+for _m in (PAPER_A_M, PAPER_B_M):
     _m.flags.writeable = False
 
 PAPER_U_M_AMPLITUDE = 0.2
@@ -113,9 +102,11 @@ class ReferenceModel:
         return self.C.shape[0]
 
 
-def paper_reference_model() -> ReferenceModel:
-    """The reference model of Eq. (43) with the paper's u_m."""
-    return ReferenceModel(PAPER_A_M, PAPER_B_M, PAPER_C, paper_reference_input, paper_reference_input_rate)
+def paper_reference_model(C: np.ndarray) -> ReferenceModel:
+    """The reference model of Eq. (43) with the paper's u_m, for the plant's output matrix `C` (Eq. 2 uses the
+    plant's C; the controller is told it, as it is told D)."""
+    return ReferenceModel(PAPER_A_M, PAPER_B_M, np.asarray(C, dtype=float), paper_reference_input,
+                          paper_reference_input_rate)
 
 
 def expm(a: np.ndarray) -> np.ndarray:

@@ -58,10 +58,6 @@ class Regressor:
         for a in (self._p_from_u, self._y_from_wz):
             a.flags.writeable = False
 
-    def signals(self, x_m_rate: np.ndarray, u_m_rate: np.ndarray) -> np.ndarray:
-        """w = [dx_m/dt; du_m/dt]."""
-        return np.concatenate((x_m_rate, u_m_rate))
-
     def estimate_output(self, w: np.ndarray, phi_hat: np.ndarray) -> np.ndarray:
         """z = Y phi_hat where Y's U-columns themselves use this z (the triangular solve of Eq. 9)."""
         m = self.m

@@ -27,9 +27,11 @@ that asks dt_s <= 1 / (600 max|eig(CB D)|).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -132,6 +134,14 @@ class RiseState:
     gains: RiseGains
     K: np.ndarray
     beta: np.ndarray
+
+
+class RiseTelemetry(NamedTuple):
+    """What the law shows an observer: `K`, `beta` in effect at the last tick (m), `phi_norm` = ||phi_hat||."""
+
+    K: np.ndarray
+    beta: np.ndarray
+    phi_norm: float
 
 
 def gamma_normalisation(reference: ReferenceModel, regressor: Regressor) -> np.ndarray:
@@ -269,6 +279,11 @@ class RiseController:
         return state.y_m
 
     @staticmethod
-    def phi_norm(state: RiseState) -> float:
-        """||phi_hat|| of the latest estimate."""
-        return math.sqrt(float(state.phi_hat @ state.phi_hat))
+    def with_gains(state: RiseState, gains: RiseGains) -> RiseState:
+        """`state` with `gains` in use from its tick on (a change between two ticks)."""
+        return dataclasses.replace(state, gains=gains)
+
+    @staticmethod
+    def telemetry(state: RiseState) -> RiseTelemetry:
+        """The gains in effect at the last tick and ||phi_hat|| of the latest estimate."""
+        return RiseTelemetry(state.K, state.beta, math.sqrt(float(state.phi_hat @ state.phi_hat)))

@@ -6,9 +6,12 @@ Each controller tick `k` (time `t_s = k * control_dt_s`):
 3. the controller computes `u_k`; it is clipped at the actuator limits (saturated ticks are counted)
    and held (zero-order hold) over the next `ratio` FDM steps;
 4. observers see the tick;
-5. the plant takes `ratio = fdm_rate_hz / control_rate_hz` steps (an integer, checked at start-up),
+5. the plant takes `ratio = fdm_rate_hz / control_rate_hz` steps (an integer, checked by the config),
    with the gust wind updated at every FDM step from the distance flown (the airspeed sampled at the
    tick is held over its FDM steps for that integral).
+
+The bridge knows the controller only through the `Controller` protocol below, and the plant through
+`cosim.plants.base.Plant`.
 
 The loop stops early on divergence (non-finite signals, |alpha| beyond the aero model's range, altitude
 below 0) or Ctrl-C; the observers' `on_end` runs in every case, so no recorded data is lost.
@@ -16,33 +19,49 @@ below 0) or Ctrl-C; the observers' `on_end` runs in every case, so no recorded d
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import numpy as np
 
-from cosim.disturbances import GustTracker, SensorNoise
-from cosim.errors import UsageError
+from controller import RiseGains
+from cosim.environment.gust import GustTracker
+from cosim.environment.noise import SensorNoise
 from cosim.gains import ControllerGains
-from cosim.observer import Observer, Outcome, RunInfo, Tick
-from cosim.plants import Plant
+from cosim.observer import Observer, Outcome, RunInfo, Status, Tick
+from cosim.plants.base import Plant
 
 ALPHA_LIMIT_RAD = 0.45
 """The range of alpha over which the stand-in's aerodynamic tables are valid (both plants are held to it)."""
 
 
-def rate_ratio(control_rate_hz: float, fdm_rate_hz: float) -> int:
-    """FDM steps per controller tick; a `UsageError` unless it is a whole number >= 1."""
-    for label, rate in (("--control-rate-hz", control_rate_hz), ("--fdm-rate-hz", fdm_rate_hz)):
-        if not (math.isfinite(rate) and rate > 0):
-            raise UsageError(f"{label} must be a positive number of hertz, got {rate}")
-    ratio = fdm_rate_hz / control_rate_hz
-    if ratio < 1.0 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise UsageError(f"--fdm-rate-hz ({fdm_rate_hz:g}) must be a whole multiple of --control-rate-hz "
-                         f"({control_rate_hz:g}); the ratio is {ratio:.6g}")
-    return int(round(ratio))
+class ControllerTelemetry(Protocol):
+    """What observers are shown of the controller: the gains in effect `K`, `beta` (one per output
+    channel `[q, v, p, r]`) and `phi_norm`, the norm of the parameter estimate."""
+
+    K: np.ndarray
+    beta: np.ndarray
+    phi_norm: float
+
+
+class Controller(Protocol):
+    """A pure control law with explicit state: the bridge holds the state and never looks inside it.
+
+    `step(state, y_meas)` takes the measured outputs `[q, v, p, r]` at tick k and returns the command
+    `u_k` (paper input units) and the state of tick k + 1.
+    """
+
+    def initial_state(self, y0: np.ndarray, gains: RiseGains) -> Any: ...
+
+    def step(self, state: Any, y_meas: np.ndarray) -> tuple[np.ndarray, Any]: ...
+
+    def reference_output(self, state: Any) -> np.ndarray: ...
+
+    def with_gains(self, state: Any, gains: RiseGains) -> Any: ...
+
+    def telemetry(self, state: Any) -> ControllerTelemetry: ...
 
 
 @dataclass
@@ -50,8 +69,8 @@ class Loop:
     """Everything one run needs. `speed` is the pacing: 1 real time, 0 as fast as possible."""
 
     plant: Plant
-    controller: object
-    state: object
+    controller: Controller
+    state: Any
     gains: ControllerGains
     noise: SensorNoise
     gust: GustTracker
@@ -74,7 +93,8 @@ class Loop:
         for obs in self.observers:
             obs.on_start(self.run_info())
         tick = Tick()
-        status, message, done = "completed", "", 0
+        status: Status = "completed"
+        message, done = "", 0
         wall0 = time.perf_counter()
         try:
             for k in range(self.n_ticks):
@@ -106,16 +126,19 @@ class Loop:
         np.add(tick.y, self.noise.sample(k, tick.y_ref), out=tick.y_meas)
         np.subtract(tick.y, tick.y_ref, out=tick.e)
         if self.gains.pending:
-            self.state = dataclasses.replace(self.state, gains=self.gains.apply(k))
+            self.state = ctrl.with_gains(self.state, self.gains.apply(k))
         u, self.state = ctrl.step(self.state, tick.y_meas)
         tick.u_cmd[:] = u
         np.minimum(np.maximum(u, plant.u_min, out=tick.u_applied), plant.u_max, out=tick.u_applied)  # np.clip
         np.not_equal(tick.u_applied, tick.u_cmd, out=tick.saturated)
         plant.set_input(tick.u_applied)
-        tick.K[:] = self.state.K
-        tick.beta[:] = self.state.beta
-        tick.phi_norm = ctrl.phi_norm(self.state)
-        tick.gust_down_mps = self.gust.down_mps
+        shown = ctrl.telemetry(self.state)
+        tick.K[:] = shown.K
+        tick.beta[:] = shown.beta
+        tick.phi_norm = shown.phi_norm
+        gust = self.gust
+        tick.gust_mps = gust.speed_mps
+        np.multiply(gust.unit_ned, gust.speed_mps, out=tick.gust_ned_mps)
         for obs in self.observers:
             obs.on_tick(tick)
 

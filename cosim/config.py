@@ -1,4 +1,8 @@
-"""Flight settings: one frozen dataclass, validated once at the edge (the CLI) with one-line errors.
+"""Flight settings: one frozen dataclass, checked once, when it is made, with one-line errors.
+
+This module is on the ground floor: it imports neither JSBSim nor any plant. A bad value raises a
+`SettingError` that names the setting (a field name such as `control_rate_hz`, or `gust.length_m`); the
+CLI shows it under its own flag.
 
 Defaults (the embedded default of `cosim fly --gust`): the JSBSim stand-in trimmed at 25 m/s and 60 m,
 30 s of the paper's reference manoeuvre, the paper's gains (Eq. 44) with the RISE-adaptive law, the
@@ -11,35 +15,49 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Literal, get_args
 
 import numpy as np
 
 from controller import RiseGains
-from cosim.bridge import rate_ratio
-from cosim.disturbances import DIRECTIONS_NED, CosineGust
-from cosim.errors import UsageError
-from cosim.fdm import KNOWN_AIRCRAFT
+from cosim.aircraft import check_aircraft
+from cosim.environment.gust import DIRECTIONS_NED, CosineGust
+from cosim.environment.turbulence import TURBULENCE_LEVELS
+from cosim.errors import SettingError
 
 DEFAULT_CONTROL_RATE_HZ = 1000.0
 DEFAULT_FDM_RATE_HZ = 2000.0
-PLANTS = ("jsbsim", "paper")
-CONTROLLERS = ("rise-adaptive", "rise")
-TURBULENCE_LEVELS = ("light", "moderate", "severe")
-OUTPUT_NAMES = ("pitch_rate", "velocity", "roll_rate", "yaw_rate")
-"""Names of the outputs `y = [q, v, p, r]`, in that order."""
-INPUT_NAMES = ("elevator_deg", "thrust_n", "aileron_deg", "rudder_deg")
+PlantName = Literal["jsbsim", "paper"]
+ControllerName = Literal["rise-adaptive", "rise"]
+PLANTS: tuple[str, ...] = get_args(PlantName)
+CONTROLLERS: tuple[str, ...] = get_args(ControllerName)
 PAPER_SNR_DB = (math.inf, 20.0, math.inf, math.inf)
-"""20 dB on velocity, no noise on the rates (Section 5)."""
+"""20 dB on velocity, no noise on the rates (Section 5); slots `[q, v, p, r]`."""
+
+
+def rate_ratio(control_rate_hz: float, fdm_rate_hz: float) -> int:
+    """FDM steps per controller tick; a `SettingError` unless it is a whole number >= 1."""
+    for setting, rate in (("control_rate_hz", control_rate_hz), ("fdm_rate_hz", fdm_rate_hz)):
+        if not (math.isfinite(rate) and rate > 0):
+            raise SettingError(setting, f"must be a positive number of hertz, got {rate}")
+    ratio = fdm_rate_hz / control_rate_hz
+    if ratio < 1.0 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise SettingError("fdm_rate_hz", f"({fdm_rate_hz:g}) must be a whole multiple of control_rate_hz "
+                                          f"({control_rate_hz:g}); the ratio is {ratio:.6g}")
+    return int(round(ratio))
 
 
 @dataclass(frozen=True)
 class FlightConfig:
-    plant: str = "jsbsim"
+    """One flight's settings, checked in `__post_init__` (so every instance, `dataclasses.replace` included,
+    is valid). Vectors: `snr_db` per output `[q, v, p, r]` (dB, inf = no noise); `x0` per state."""
+
+    plant: PlantName = "jsbsim"
     aircraft: str = "osprey"
     duration_s: float = 30.0
     control_rate_hz: float = DEFAULT_CONTROL_RATE_HZ
     fdm_rate_hz: float = DEFAULT_FDM_RATE_HZ
-    controller: str = "rise-adaptive"
+    controller: ControllerName = "rise-adaptive"
     gains: RiseGains = field(default_factory=RiseGains.paper)
     gust: CosineGust | None = None
     turbulence: str | None = None
@@ -49,6 +67,42 @@ class FlightConfig:
     x0: tuple[float, ...] = (0.0,) * 8
     """Initial state perturbation `[v, alpha, q, theta, beta, p, r, phi]` (paper plant only)."""
     steady_window_s: float | None = None
+    ratio: int = field(init=False, repr=False, compare=False)
+    """FDM steps per controller tick (derived)."""
+
+    def __post_init__(self) -> None:
+        _choice("plant", self.plant, PLANTS)
+        check_aircraft(self.aircraft)
+        _choice("controller", self.controller, CONTROLLERS)
+        if self.turbulence is not None:
+            _choice("turbulence", self.turbulence, tuple(TURBULENCE_LEVELS))
+            if self.plant == "paper":
+                raise SettingError("turbulence", "needs the jsbsim plant (the paper's plant has only the 1-cos gust)")
+        _positive("duration_s", self.duration_s)
+        object.__setattr__(self, "ratio", rate_ratio(self.control_rate_hz, self.fdm_rate_hz))
+        if self.n_ticks < 1:
+            raise SettingError("duration_s", f"({self.duration_s} s) is shorter than one controller tick")
+        if not (math.isfinite(self.speed) and self.speed >= 0):
+            raise SettingError("speed", f"must be 0 (as fast as possible) or a positive factor, got {self.speed}")
+        if not (isinstance(self.seed, (int, np.integer)) and 0 <= self.seed < 2**63):
+            raise SettingError("seed", f"must be a whole number in [0, 2^63), got {self.seed}")
+        if len(self.snr_db) != 4 or any(math.isnan(snr) for snr in self.snr_db):
+            raise SettingError("snr_db", "needs 4 SNRs [q, v, p, r], each a number of dB or inf (no noise)")
+        if len(self.x0) != 8 or not all(math.isfinite(v) for v in self.x0):
+            raise SettingError("x0", "needs 8 finite numbers [v, alpha, q, theta, beta, p, r, phi]")
+        if not (math.isfinite(self.window_s) and 0 < self.window_s <= self.duration_s):
+            raise SettingError("steady_window_s", f"must lie in (0, duration], got {self.window_s} s")
+        if self.gust is not None:
+            self._check_gust(self.gust)
+
+    def _check_gust(self, gust: CosineGust) -> None:
+        _positive("gust.magnitude_mps", gust.magnitude_mps)
+        _positive("gust.length_m", gust.length_m)
+        if not (math.isfinite(gust.start_s) and gust.start_s >= 0):
+            raise SettingError("gust.start_s", f"must be >= 0, got {gust.start_s}")
+        _choice("gust.direction", gust.direction, tuple(DIRECTIONS_NED))
+        if self.plant == "paper" and gust.direction not in ("down", "up"):
+            raise SettingError("gust.direction", "must be down or up on the paper's plant (it has no other gust channel)")
 
     @property
     def window_s(self) -> float:
@@ -60,43 +114,12 @@ class FlightConfig:
         return 1.0 / self.control_rate_hz
 
     @property
+    def fdm_dt_s(self) -> float:
+        return 1.0 / self.fdm_rate_hz
+
+    @property
     def n_ticks(self) -> int:
         return int(round(self.duration_s * self.control_rate_hz))
-
-    def validate(self) -> "FlightConfig":
-        """Raise `UsageError` naming the first bad value and what is allowed; returns self."""
-        _choice("--plant", self.plant, PLANTS)
-        _choice("--aircraft", self.aircraft, KNOWN_AIRCRAFT)
-        _choice("--controller", self.controller, CONTROLLERS)
-        if self.turbulence is not None:
-            _choice("--turbulence", self.turbulence, TURBULENCE_LEVELS)
-            if self.plant == "paper":
-                raise UsageError("--turbulence needs --plant jsbsim (the paper's plant has only the 1-cos gust)")
-        _positive("--duration", self.duration_s)
-        rate_ratio(self.control_rate_hz, self.fdm_rate_hz)
-        if self.n_ticks < 1:
-            raise UsageError(f"--duration {self.duration_s} s is shorter than one controller tick")
-        if not (math.isfinite(self.speed) and self.speed >= 0):
-            raise UsageError(f"--speed must be 0 (as fast as possible) or a positive factor, got {self.speed}")
-        for snr in self.snr_db:
-            if math.isnan(snr):
-                raise UsageError("an SNR must be a number of dB or 'inf' (no noise), got NaN")
-        if len(self.x0) != 8 or not all(math.isfinite(v) for v in self.x0):
-            raise UsageError("the initial state needs 8 finite numbers [v, alpha, q, theta, beta, p, r, phi]")
-        if not (math.isfinite(self.window_s) and 0 < self.window_s <= self.duration_s):
-            raise UsageError(f"the steady-state window must lie in (0, duration], got {self.window_s} s")
-        if self.gust is not None:
-            self._validate_gust(self.gust)
-        return self
-
-    def _validate_gust(self, gust: CosineGust) -> None:
-        _positive("--gust-magnitude-mps", gust.magnitude_mps)
-        _positive("--gust-length-m", gust.length_m)
-        if not (math.isfinite(gust.start_s) and gust.start_s >= 0):
-            raise UsageError(f"--gust-start-s must be >= 0, got {gust.start_s}")
-        _choice("--gust-direction", gust.direction, tuple(DIRECTIONS_NED))
-        if self.plant == "paper" and gust.direction not in ("down", "up"):
-            raise UsageError("the paper's plant takes only a vertical gust: --gust-direction down|up")
 
     @property
     def adaptive(self) -> bool:
@@ -106,11 +129,11 @@ class FlightConfig:
         return np.array(self.snr_db, dtype=float)
 
 
-def _choice(option: str, value: str, allowed: tuple[str, ...]) -> None:
+def _choice(setting: str, value: str, allowed: tuple[str, ...]) -> None:
     if value not in allowed:
-        raise UsageError(f"{option} must be one of {', '.join(allowed)}; got {value!r}")
+        raise SettingError(setting, f"must be one of {', '.join(allowed)}; got {value!r}")
 
 
-def _positive(option: str, value: float) -> None:
+def _positive(setting: str, value: float) -> None:
     if not (math.isfinite(value) and value > 0):
-        raise UsageError(f"{option} must be a positive finite number, got {value}")
+        raise SettingError(setting, f"must be a positive finite number, got {value}")

@@ -1,4 +1,5 @@
-"""Strict JSON output: numpy values become plain numbers, and non-finite floats the strings 'inf', '-inf', 'nan'."""
+"""Strict JSON output, the one way the project writes JSON: numpy values become plain numbers, and
+non-finite floats the strings 'inf', '-inf', 'nan' (never the non-standard `Infinity` or `NaN`)."""
 
 from __future__ import annotations
 
@@ -25,5 +26,10 @@ def plain(value):
     return value
 
 
-def write_json(path: Path, data: dict) -> None:
-    path.write_text(json.dumps(plain(data), indent=2, allow_nan=False) + "\n")
+def dumps(data, indent: int = 2) -> str:
+    """`data` as strict JSON text (see `plain`)."""
+    return json.dumps(plain(data), indent=indent, allow_nan=False)
+
+
+def write_json(path: Path, data, indent: int = 2) -> None:
+    path.write_text(dumps(data, indent) + "\n")

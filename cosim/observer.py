@@ -11,12 +11,13 @@ Vector slots:
 - inputs `u_cmd`, `u_applied`, `u_min`, `u_max`: `[elevator_deg, thrust_n, aileron_deg, rudder_deg]`,
   perturbations from trim in the paper's input units (see `cosim.units`).
 - `K`, `beta`: the gains in use, one per output channel.
+- `gust_ned_mps`: `[north, east, down]` m/s; `wind_ned_mps` likewise.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Protocol
+from typing import Literal, Protocol
 
 import numpy as np
 
@@ -42,7 +43,10 @@ class Tick:
     K: np.ndarray = _zeros(4)
     beta: np.ndarray = _zeros(4)
     phi_norm: float = 0.0
-    gust_down_mps: float = 0.0
+    gust_ned_mps: np.ndarray = _zeros(3)
+    """The 1-cos gust now (NED, m/s; a downdraft is +down)."""
+    gust_mps: float = 0.0
+    """Its magnitude (m/s, >= 0): what the gust metrics key on, whatever the direction."""
     wind_ned_mps: np.ndarray = _zeros(3)
     """The wind the plant applied over its last step (NED, m/s; JSBSim's own total wind)."""
     alpha_rad: float = 0.0
@@ -103,11 +107,14 @@ class RunInfo:
     home_alt_m: float
 
 
+Status = Literal["completed", "diverged", "interrupted"]
+
+
 @dataclass(frozen=True)
 class Outcome:
-    """How the run ended: `status` is 'completed', 'diverged' or 'interrupted'."""
+    """How the run ended, and the gain changes made during it."""
 
-    status: str
+    status: Status
     message: str
     ticks_done: int
     gain_changes: tuple[GainChange, ...] = ()
@@ -119,6 +126,3 @@ class Observer(Protocol):
     def on_tick(self, tick: Tick) -> None: ...
 
     def on_end(self, outcome: Outcome) -> None: ...
-
-
-ObserverFactory = Callable[[], Observer]

@@ -1,10 +1,11 @@
-"""The paper's Osprey plant, Eqs. (39)-(42): the numbers the stand-in and the paper plant are held to.
+"""The paper's Osprey plant, Eqs. (39)-(42): the fixed numbers the stand-in, the paper plant and the
+controller's wiring all read (the one definition of A, B_lat, C and the gust vector).
 
 State slots `x = [v, alpha, q, theta, beta, p, r, phi]` (perturbations from the 25 m/s, 60 m trim:
 m/s, rad, rad/s, rad, rad, rad/s, rad/s, rad). Inputs `u = [elevator, thrust, aileron, rudder]` in the
 paper's units, which this project takes to be degrees for the surfaces and newtons for thrust
 (see `cosim.units`). Gravity is not in A: it is in f (Eq. 41), so a full Jacobian is compared with
-`A + df/dx` at trim, see `full_jacobian_at_trim`.
+`A + df/dx` at trim, see `gravity_jacobian` and `full_jacobian_at_trim`. Output slots `y = C x = [q, v, p, r]`.
 """
 
 import numpy as np
@@ -41,11 +42,21 @@ GUST_H_M = 15.24
 
 
 A = block_diag(A_LON, A_LAT)
+C = np.zeros((4, 8))
+C[0, 2] = C[1, 0] = C[2, 5] = C[3, 6] = 1.0
+"""The output matrix of Eq. (40): y = C x = [q, v, p, r]. The reference model uses the same C (Eq. 2)."""
+for _m in (A, B_LAT, C, GUST_VECTOR):
+    _m.flags.writeable = False
+
+
+def gravity_jacobian() -> np.ndarray:
+    """df/dx at trim (theta = phi = 0) of the paper's f (Eq. 41): -9.81 at (v_dot, theta), +0.39 at (beta_dot, phi)."""
+    jac = np.zeros((8, 8))
+    jac[0, 3] = -GRAVITY_MPS2
+    jac[4, 7] = F_LAT_BANK_GAIN
+    return jac
 
 
 def full_jacobian_at_trim() -> np.ndarray:
-    """`A + df/dx` at trim (theta = phi = 0): what a linearisation of the full dynamics should give."""
-    jac = A.copy()
-    jac[0, 3] += -GRAVITY_MPS2
-    jac[4, 7] += F_LAT_BANK_GAIN
-    return jac
+    """`A + df/dx` at trim: what a linearisation of the full dynamics should give."""
+    return A + gravity_jacobian()

@@ -2,7 +2,7 @@
 
 `Recording` channels (one row per controller tick; vector slots as in `cosim.observer`):
 `t_s`, `y`, `y_meas`, `y_ref`, `e`, `u_cmd`, `u_applied`, `saturated`, `K`, `beta`, `phi_norm`,
-`gust_down_mps`, `wind_ned_mps`, `alpha_rad`, `airspeed_mps`, `altitude_m`, `position_ned_m`, `attitude_rad`
+`gust_ned_mps` (NED), `gust_mps` (its magnitude), `wind_ned_mps`, `alpha_rad`, `airspeed_mps`, `altitude_m`, `position_ned_m`, `attitude_rad`
 (`[roll, pitch, yaw]`).
 """
 
@@ -18,7 +18,7 @@ CHANNELS = {
     "t_s": ("t_s", 0), "y": ("y", 4), "y_meas": ("y_meas", 4), "y_ref": ("y_ref", 4), "e": ("e", 4),
     "u_cmd": ("u_cmd", 4), "u_applied": ("u_applied", 4), "saturated": ("saturated", 4),
     "K": ("K", 4), "beta": ("beta", 4), "phi_norm": ("phi_norm", 0),
-    "gust_down_mps": ("gust_down_mps", 0), "wind_ned_mps": ("wind_ned_mps", 3), "alpha_rad": ("alpha_rad", 0),
+    "gust_ned_mps": ("gust_ned_mps", 3), "gust_mps": ("gust_mps", 0), "wind_ned_mps": ("wind_ned_mps", 3), "alpha_rad": ("alpha_rad", 0),
     "airspeed_mps": ("airspeed_mps", 0), "altitude_m": ("altitude_m", 0),
     "position_ned_m": ("position_ned_m", 3),
 }

@@ -1,4 +1,4 @@
-"""Unit conventions shared by every module (the JSBSim adapter `cosim.fdm` alone knows feet and knots).
+"""Unit conventions shared by every module (the JSBSim adapter `cosim.plants.fdm` alone knows feet and knots).
 
 Inside the project everything is SI (m, s, rad, N). The one exception is the paper's input vector
 `u_paper = [elevator_deg, thrust_n, aileron_deg, rudder_deg]`: the paper does not state its input units,

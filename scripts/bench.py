@@ -1,12 +1,12 @@
 """What the co-simulation costs on top of bare JSBSim, measured side by side.
 
 Cases (60 s of simulated time at the default FDM rate, `cosim.config.DEFAULT_FDM_RATE_HZ`):
-- `a`  the floor: bare JSBSim (`cosim.fdm.JSBSimFDM`) stepping the stand-in from trim, trim controls held;
+- `a`  the floor: bare JSBSim (`cosim.plants.fdm.JSBSimFDM`) stepping the stand-in from trim, trim controls held;
 - `b1` the `cosim fly --gust` loop (default noise, recorder, no rerun, no MAVLink, speed 0), controller at
   the default controller rate;
 - `b2` the same with the controller at the FDM rate (one tick per FDM step, the worst case);
 - `c`  the same flight as `b1` on the paper's linear plant (its step = 1 / FDM rate);
-- `d1`, `dN` the Monte Carlo of `cosim paper --runs R` (`cosim.paper_experiment.run_study`, every table
+- `d1`, `dN` the Monte Carlo of `cosim paper --runs R` (`cosim.studies.paper_tables.run_study`, every table
   row, 30 s per run) with 1 worker and with `os.cpu_count()` workers. R is `--mc-runs`, default 2: with
   R = 8 (56 runs of 30 s) one round alone takes about four minutes on two cores (150 s + 96 s measured),
   too much for this script's five-minute budget; runs/s and the speed-up are per run, so they carry over.
@@ -85,7 +85,7 @@ def _peak_rss_mb(who: int = resource.RUSAGE_SELF) -> float:
 def _bare_jsbsim() -> dict:
     from cosim import paper_data
     from cosim.config import DEFAULT_FDM_RATE_HZ
-    from cosim.fdm import JSBSimFDM
+    from cosim.plants.fdm import JSBSimFDM
 
     fdm = JSBSimFDM("osprey", DEFAULT_FDM_RATE_HZ)
     fdm.trim(paper_data.V0_MPS, paper_data.ALTITUDE_M)
@@ -101,7 +101,7 @@ def _bare_jsbsim() -> dict:
 
 def _flight(plant: str, control_rate_hz: float | None) -> dict:
     from cosim.config import DEFAULT_CONTROL_RATE_HZ, DEFAULT_FDM_RATE_HZ, FlightConfig
-    from cosim.disturbances import CosineGust
+    from cosim.environment.gust import CosineGust
     from cosim.flight import build_loop
 
     config = FlightConfig(plant=plant, duration_s=SIM_S, gust=CosineGust(), speed=0.0,
@@ -119,9 +119,9 @@ def _flight(plant: str, control_rate_hz: float | None) -> dict:
 
 def _monte_carlo(workers: int, runs: int) -> dict:
     from cosim.config import FlightConfig
-    from cosim.paper_experiment import DURATION_S, run_study
+    from cosim.studies.paper_tables import DURATION_S, run_study
 
-    base = FlightConfig(plant="paper").validate()
+    base = FlightConfig(plant="paper")
     rss0 = _peak_rss_mb()
     wall0 = time.perf_counter()
     study = run_study(base, runs=runs, seed=0, workers=workers)

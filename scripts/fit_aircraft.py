@@ -5,7 +5,7 @@ coefficients with the usual relations at the trim dynamic pressure (qbar = rho V
     Z_alpha/V = -qbar S (CL_alpha + CD) / (m V),   M_alpha = qbar S c Cm_alpha / Iyy,
     M_q = qbar S c^2 Cm_q / (2 V Iyy),             L_p = qbar S b^2 Cl_p / (2 V Ixx),  N_beta = qbar S b Cn_beta / Izz.
 Step 2 (refinement): scipy.optimize.least_squares moves the coefficients until JSBSim's own linearisation of the
-aircraft (cosim.linearize) matches the paper's A + df/dx and B_lat, each entry scaled by its tolerance.
+aircraft (cosim.analysis.linearization) matches the paper's A + df/dx and B_lat, each entry scaled by its tolerance.
 Then it writes the values into aircraft/<name>/<name>_aero.xml and regenerates the linear model file.
 Deterministic: the same start and the same JSBSim give the same file.
 
@@ -20,8 +20,9 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from cosim import paper_data
-from cosim.fdm import AIRCRAFT_DIR, JSBSimFDM
-from cosim.linearize import compare, fit_residuals, linearize_at_trim, write_linear_model
+from cosim.aircraft import AIRCRAFT_DIR, write_linear_model
+from cosim.analysis.linearization import compare, fit_residuals, linearize_at_trim
+from cosim.plants.fdm import JSBSimFDM
 
 AIRCRAFT = "osprey"
 MASS_KG = 7.0

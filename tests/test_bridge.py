@@ -5,9 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cosim.bridge import rate_ratio
-from cosim.config import FlightConfig
-from cosim.disturbances import CosineGust
+from cosim.config import FlightConfig, rate_ratio
+from cosim.environment.gust import CosineGust
 from cosim.errors import UsageError
 from cosim.flight import build_loop, fly
 

@@ -5,21 +5,20 @@ import dataclasses
 import inspect
 import math
 import pathlib
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 import controller
 from controller import (
-    PAPER_C,
     ReferenceModel,
     RiseController,
     RiseGains,
     paper_reference_model,
     project_ball,
 )
+from cosim.paper_data import C as PAPER_C
+from fresh_imports import loaded_modules
 
 CONTROLLER_DIR = pathlib.Path(controller.__file__).parent
 
@@ -75,10 +74,7 @@ def test_controller_imports_only_numpy_and_stdlib():
 
 
 def test_importing_controller_loads_no_plant_code():
-    code = ("import sys, controller; "
-            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('jsbsim', 'cosim', 'scipy')))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
+    assert loaded_modules("controller", ("jsbsim", "cosim", "scipy")) == []
 
 
 # --- validation ---------------------------------------------------------------------------------
@@ -92,7 +88,7 @@ def test_importing_controller_loads_no_plant_code():
 ])
 def test_bad_constructor_arguments(D, dt_s):
     with pytest.raises(ValueError):
-        RiseController(PAPER_C, D, paper_reference_model(), dt_s)
+        RiseController(PAPER_C, D, paper_reference_model(PAPER_C), dt_s)
 
 
 def test_bad_gains():
@@ -105,7 +101,7 @@ def test_bad_gains():
     with pytest.raises(ValueError):
         RiseGains(K=(1.0,), beta=(1.0,), Lambda=(1.0,), Gamma=True, phi_bound=1.0)
     assert RiseGains(K=(1.0,), beta=(1.0,), Lambda=(1.0,), Gamma=np.int64(2), phi_bound=1.0).Gamma == 2.0
-    ctrl = RiseController(PAPER_C, np.eye(4), paper_reference_model(), 1e-3)
+    ctrl = RiseController(PAPER_C, np.eye(4), paper_reference_model(PAPER_C), 1e-3)
     with pytest.raises(ValueError):
         ctrl.initial_state(np.zeros(4), _scalar_gains())
 
@@ -174,7 +170,7 @@ def test_robust_variant_keeps_phi_zero():
     state = ctrl.initial_state(np.array([1.3]), _scalar_gains(), x_m0=np.ones(1))
     for y in (1.3, 1.1, 0.8):
         _, state = ctrl.step(state, np.array([y]))
-    assert ctrl.phi_norm(state) == 0.0
+    assert ctrl.telemetry(state).phi_norm == 0.0
 
 
 # --- self-tuning, Eqs. (37)-(38) ---------------------------------------------------------------
@@ -215,7 +211,7 @@ def test_gains_can_be_replaced_between_ticks():
 # --- determinism --------------------------------------------------------------------------------
 
 def _run_paper_reference(seed: int, n_ticks: int = 300):
-    ctrl = RiseController(PAPER_C, np.diag([1.0, 1.0, -1.0, 1.0]), paper_reference_model(), 1e-3)
+    ctrl = RiseController(PAPER_C, np.diag([1.0, 1.0, -1.0, 1.0]), paper_reference_model(PAPER_C), 1e-3)
     rng = np.random.default_rng(seed)
     state = ctrl.initial_state(rng.normal(size=4) * 0.1, RiseGains.paper())
     us = []
@@ -242,7 +238,7 @@ def test_gamma_normalisation_gives_unit_rms_signals():
     from controller.rise import GAMMA_SIGNAL_FLOOR, gamma_normalisation
     from controller.regressor import Regressor
 
-    ref = paper_reference_model()
+    ref = paper_reference_model(PAPER_C)
     reg = Regressor(np.ones(4), 8)
     scale = gamma_normalisation(ref, reg)
     rms = signal_rms(ref)

@@ -9,7 +9,8 @@ The plant is integrated by RK4 with u held over each controller tick.
 import numpy as np
 import pytest
 
-from controller import PAPER_C, RiseController, RiseGains, paper_reference_model, sdu_decompose
+from controller import RiseController, RiseGains, paper_reference_model, sdu_decompose
+from cosim.paper_data import C as PAPER_C
 
 OUTPUT_ROWS = [2, 0, 5, 6]
 CB = np.array([
@@ -29,7 +30,7 @@ def _gains(beta: float) -> RiseGains:
 
 def _plant(seed: int):
     rng = np.random.default_rng(seed)
-    ref = paper_reference_model()
+    ref = paper_reference_model(PAPER_C)
     A = ref.A_m + 0.3 * rng.normal(size=(8, 8))
     B = np.zeros((8, 4))
     B[OUTPUT_ROWS, :] = CB
@@ -42,7 +43,7 @@ def _plant(seed: int):
 def _fly(adaptive: bool, beta: float, duration_s: float = 6.0, seed: int = 3):
     A, B, f_amp, x = _plant(seed)
     _, D, _ = sdu_decompose(PAPER_C @ B)
-    ctrl = RiseController(PAPER_C, D, paper_reference_model(), DT_S, adaptive=adaptive)
+    ctrl = RiseController(PAPER_C, D, paper_reference_model(PAPER_C), DT_S, adaptive=adaptive)
     state = ctrl.initial_state(PAPER_C @ x, _gains(beta))
 
     def rhs(t, x, u):
@@ -59,7 +60,7 @@ def _fly(adaptive: bool, beta: float, duration_s: float = 6.0, seed: int = 3):
         k3 = rhs(t + DT_S / 2, x + DT_S / 2 * k2, u)
         k4 = rhs(t + DT_S, x + DT_S * k3, u)
         x = x + DT_S / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return np.array(errors), ctrl.phi_norm(state)
+    return np.array(errors), ctrl.telemetry(state).phi_norm
 
 
 def test_sign_matrix_of_test_plant():

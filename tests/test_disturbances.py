@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from cosim.disturbances import CosineGust, GustTracker, SensorNoise
+from cosim.environment.gust import CosineGust, GustTracker
+from cosim.environment.noise import SensorNoise
 
 
 def test_gust_profile_matches_faa_formula():

@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from cosim.aircraft import KNOWN_AIRCRAFT, load_linear_model
 from cosim.errors import UsageError
-from cosim.fdm import KNOWN_AIRCRAFT, JSBSimFDM
-from cosim.linearize import load_linear_model
+from cosim.plants.fdm import JSBSimFDM
 from cosim.units import PAPER_PER_SI
+from fdm_state import accel_body_mps2, paper_state, velocity_ned_mps, wind_ned_mps
 
 G_MPS2 = 9.80665  # JSBSim's standard gravity at sea level (it varies by < 0.1 % over 60 m)
 
@@ -34,18 +35,18 @@ def test_trim_converges_near_the_paper_clues(trimmed):
     assert trim.theta_rad == pytest.approx(trim.alpha_rad, abs=1e-4)  # level flight: gamma = 0 within 1e-4 rad
     assert 0.0 < trim.u_si[1] < fdm.U_MAX_SI[1]
     assert np.all(np.abs(trim.u_si[[0, 2, 3]]) < np.deg2rad(5.0))  # trimmed surfaces a few degrees at most
-    np.testing.assert_allclose(fdm.paper_state(trim), 0.0, atol=1e-3)  # the FDM sits at the trim it returns
+    np.testing.assert_allclose(paper_state(fdm, trim), 0.0, atol=1e-3)  # the FDM sits at the trim it returns
 
 
 def test_sample_is_si_at_trim(trimmed):
     fdm, trim = trimmed
-    s = fdm.sample()
+    s = fdm.sample_si()
     assert s.airspeed_mps == pytest.approx(25.0, abs=1e-6)
     assert s.altitude_m == pytest.approx(60.0, abs=1e-6)
-    np.testing.assert_allclose(s.velocity_ned_mps, [25.0, 0.0, 0.0], atol=1e-3)
+    np.testing.assert_allclose(velocity_ned_mps(s), [25.0, 0.0, 0.0], atol=1e-3)
     # An IMU in steady level flight reads minus gravity in body axes: (g sin theta, 0, -g cos theta); 0.2 %.
     expected = G_MPS2 * np.array([np.sin(trim.theta_rad), 0.0, -np.cos(trim.theta_rad)])
-    np.testing.assert_allclose(s.accel_body_mps2, expected, atol=0.002 * G_MPS2)
+    np.testing.assert_allclose(accel_body_mps2(s), expected, atol=0.002 * G_MPS2)
     assert s.thrust_n == pytest.approx(trim.u_si[1], rel=1e-6)  # the motor XML sets 40 N to 2.4e-7
 
 
@@ -54,15 +55,15 @@ def test_thrust_follows_the_command_without_lag(trimmed):
     fdm.set_controls_si(trim.u_si + np.array([0.0, 5.0, 0.0, 0.0]))
     fdm.step()
     # No lag (direct thruster): the commanded thrust after one step, to the motor XML scale (2.4e-7).
-    assert fdm.sample().thrust_n == pytest.approx(trim.u_si[1] + 5.0, rel=1e-6)
+    assert fdm.sample_si().thrust_n == pytest.approx(trim.u_si[1] + 5.0, rel=1e-6)
 
 
 def test_downdraft_lowers_alpha_by_its_angle(trimmed):
     fdm, trim = trimmed
     fdm.set_wind_ned_mps([0.0, 0.0, 2.0])
     fdm.step()
-    s = fdm.sample()
-    np.testing.assert_allclose(s.wind_ned_mps, [0.0, 0.0, 2.0], atol=1e-9)
+    s = fdm.sample_si()
+    np.testing.assert_allclose(wind_ned_mps(s), [0.0, 0.0, 2.0], atol=1e-9)
     # One 1 ms step is too short for the aircraft to respond: alpha drops by atan(w/V) within 1e-4 rad.
     assert s.alpha_rad - trim.alpha_rad == pytest.approx(-np.arctan(2.0 / 25.0), abs=1e-4)
 
@@ -74,7 +75,7 @@ def _turbulent_trace(seed: int) -> np.ndarray:
     trace = []
     for _ in range(1000):
         fdm.step()
-        trace.append(fdm.paper_state(trim))
+        trace.append(paper_state(fdm, trim))
     return np.array(trace)
 
 
@@ -117,11 +118,11 @@ def test_open_loop_elevator_pulse_follows_the_linear_model(trimmed):
         fdm.set_controls_si(trim.u_si + u / PAPER_PER_SI)
         fdm.step()
         x_lin = ad @ x_lin + bd @ u
-        x = fdm.paper_state(trim)
+        x = paper_state(fdm, trim)
         peak = np.maximum(peak, np.abs(x_lin))
         err = np.maximum(err, np.abs(x - x_lin))
     lon = slice(0, 4)
     # Nonlinear vs linear: the gap grows with the input (quadratic terms; ~9 % of the peak at 1 deg, 2.5 % at
     # 0.25 deg), so at 0.25 deg each longitudinal state stays within 5 % of its peak, plus a 1e-4 floor.
     assert np.all(err[lon] <= 0.05 * peak[lon] + 1e-4), (err, peak)
-    assert np.all(np.abs(fdm.paper_state(trim)[4:]) < 1e-3)  # the lateral states stay at trim (no coupling)
+    assert np.all(np.abs(paper_state(fdm, trim)[4:]) < 1e-3)  # the lateral states stay at trim (no coupling)

@@ -11,8 +11,9 @@ import pytest
 
 from cosim.cli import main
 from cosim.config import FlightConfig
-from cosim.disturbances import CosineGust
+from cosim.environment.gust import CosineGust
 from cosim.flight import fly
+from fresh_imports import loaded_modules
 
 GUST = CosineGust(start_s=4.0)
 QUIET = (float("inf"),) * 4
@@ -100,10 +101,47 @@ def test_divergence_exits_1_and_keeps_json_and_rrd(tmp_path):
 
 
 def test_summary_reports_settling_after_the_gust(gust_flight):
-    from cosim.metrics import summarize
+    from cosim.analysis.metrics import summarize
 
     summary = summarize(gust_flight.recording, gust_flight.config, gust_flight.wall_s)
     settle, peak, bound = summary["gust_settling_s"], summary["gust_peak_error"], summary["settle_bounds"]
     assert peak["velocity"] > bound["velocity"]  # the gust pushes v out of its bound (0.56 m/s measured) ...
     # ... and every output is back inside within 1.5 s of the onset: the gust itself lasts 1.22 s at 25 m/s
     assert all(settle[name] is not None and settle[name] <= 1.5 for name in settle), settle
+
+
+@pytest.mark.parametrize("direction", ["north", "south", "east", "west", "up", "down"])
+def test_every_gust_direction_has_a_summary(direction):
+    from cosim.analysis.metrics import format_summary, summarize
+    from cosim.environment.gust import DIRECTIONS_NED
+
+    gust = CosineGust(start_s=0.5, direction=direction)
+    result = fly(FlightConfig(duration_s=2.5, gust=gust, snr_db=QUIET))
+    rec = result.recording
+    peak_tick = int(np.argmax(rec["gust_mps"]))
+    # the recorded vector is the magnitude along the named direction (exact: one product per tick)
+    np.testing.assert_array_equal(rec["gust_ned_mps"][peak_tick],
+                                  np.array(DIRECTIONS_NED[direction]) * rec["gust_mps"][peak_tick])
+    summary = summarize(rec, result.config, result.wall_s)
+    # the 1 kHz samples of the 1-cos peak at 25 m/s land within 0.01 m/s of U_ds = 10.12 m/s
+    assert summary["gust_peak_mps"] == pytest.approx(gust.magnitude_mps, abs=0.01)
+    assert summary["gust_peak_error"] is not None and summary["gust_settling_s"] is not None
+    assert "settled (|e| < bound" in format_summary(summary)
+
+
+def test_config_metrics_and_paper_plant_load_no_jsbsim():
+    imports = "cosim.config, cosim.plants.paper, cosim.analysis.metrics, cosim.studies.paper_tables"
+    assert loaded_modules(imports, ("jsbsim", "cosim.plants.fdm")) == []
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["fly", "--duration", "0"], "--duration "),
+    (["fly", "--fdm-rate-hz", "1500"], "--fdm-rate-hz "),
+    (["fly", "--gust", "--gust-length-m", "-3"], "--gust-length-m "),
+    (["fly", "--plant", "paper", "--gust", "--gust-direction", "east"], "--gust-direction "),
+    (["paper", "--control-rate-hz", "0"], "--control-rate-hz "),
+])
+def test_setting_errors_name_the_commands_flag(argv, flag, capsys):
+    assert main(argv + (["--mavlink", "off"] if argv[0] == "fly" else [])) == 2
+    err = capsys.readouterr().err.strip()
+    assert f"error: {flag}" in err and len(err.splitlines()) == 1

@@ -1,14 +1,17 @@
 """Linearisation of the stand-in at trim: the paper's tolerance, dt restored, the checked-in model file fresh."""
 
+import json
 import shutil
 
 import numpy as np
 import pytest
 
-from cosim import linearize
+from cosim import aircraft, paper_data
+from cosim.aircraft import load_linear_model, xml_sha256
+from cosim.analysis.linearization import compare, linearize_at_trim
 from cosim.errors import SimulationError
-from cosim.fdm import JSBSimFDM
-from cosim.linearize import compare, linearize_at_trim, load_linear_model, xml_sha256
+from cosim.plants.fdm import JSBSimFDM
+from fdm_state import paper_state
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +34,7 @@ def test_matches_the_paper_within_its_tolerance(fresh):
 def test_dt_restored_and_state_kept_after_linearising(fresh):
     fdm, trim, _ = fresh
     assert fdm.jsbsim.get_delta_t() == fdm.dt_s
-    np.testing.assert_allclose(fdm.paper_state(trim), 0.0, atol=1e-3)
+    np.testing.assert_allclose(paper_state(fdm, trim), 0.0, atol=1e-3)
 
 
 def test_checked_in_model_is_the_fresh_linearisation(fresh):
@@ -40,18 +43,18 @@ def test_checked_in_model_is_the_fresh_linearisation(fresh):
     # Same XML, same JSBSim: the regenerated numbers agree to round-off (1e-6 of the largest entry).
     np.testing.assert_allclose(stored.A_full, model.A_full, atol=1e-6 * np.abs(model.A_full).max())
     np.testing.assert_allclose(stored.B, model.B, atol=1e-6 * np.abs(model.B).max())
-    np.testing.assert_allclose(stored.A_full - stored.A_paper_form, linearize.PAPER_FORM_GRAVITY, atol=1e-12)
+    np.testing.assert_allclose(stored.A_full - stored.A_paper_form, paper_data.gravity_jacobian(), atol=1e-12)
     np.testing.assert_allclose(stored.trim.u_si, trim.u_si, atol=1e-6)
     assert stored.C @ np.arange(8.0) == pytest.approx([2.0, 0.0, 5.0, 6.0])  # y = [q, v, p, r]
 
 
 def test_stale_model_file_is_refused(tmp_path, monkeypatch):
-    shutil.copytree(linearize.AIRCRAFT_DIR / "osprey", tmp_path / "osprey")
-    monkeypatch.setattr(linearize, "AIRCRAFT_DIR", tmp_path)
+    shutil.copytree(aircraft.AIRCRAFT_DIR / "osprey", tmp_path / "osprey")
+    monkeypatch.setattr(aircraft, "AIRCRAFT_DIR", tmp_path)
     load_linear_model("osprey")  # an unchanged copy loads
     aero = tmp_path / "osprey" / "osprey_aero.xml"
     aero.write_text(aero.read_text().replace("<aerodynamics>", "<aerodynamics> "))
-    assert xml_sha256("osprey") != linearize.json.loads(linearize.model_path("osprey").read_text())["xml_sha256"]
+    assert xml_sha256("osprey") != json.loads(aircraft.model_path("osprey").read_text())["xml_sha256"]
     with pytest.raises(SimulationError, match="stale"):
         load_linear_model("osprey")
 

@@ -7,8 +7,8 @@ from scipy.integrate import solve_ivp
 
 from cosim import paper_data
 from cosim.cli import main
-from cosim.linearize import load_linear_model
-from cosim.paper_plant import PaperPlant
+from cosim.aircraft import load_linear_model
+from cosim.plants.paper import PaperPlant
 
 
 def test_rk4_plant_matches_an_adaptive_solver_with_gravity_and_gust():

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from controller.reference import PAPER_C
 from controller.regressor import Regressor, pack_parameters, regressor_size
 from controller.sdu import sdu_decompose
+from cosim.paper_data import C as PAPER_C
 
 
 def true_phi(A, B, C, A_m, B_m):
@@ -32,7 +32,7 @@ def test_eq9_holds_for_true_phi(seed):
     reg = Regressor(np.diag(D), n)
     x_m_rate, u_m_rate = rng.normal(size=n), rng.normal(size=m)
     phi_hat = rng.normal(size=reg.p)
-    w = reg.signals(x_m_rate, u_m_rate)
+    w = np.concatenate((x_m_rate, u_m_rate))
     z = reg.estimate_output(w, phi_hat)
     Y = reg.matrix(w, z)
     assert Y.shape == (m, 54)

@@ -16,23 +16,25 @@ import sys
 from pathlib import Path
 
 from cosim import config as cfg
-from cosim.disturbances import DIRECTIONS_NED, GUST_START_S, CosineGust
+from cosim import paper_data
+from cosim.environment.gust import DIRECTIONS_NED, GUST_START_S, CosineGust
+from cosim.environment.turbulence import TURBULENCE_LEVELS
 from cosim.errors import UsageError
 from cosim.jsonio import write_json
-from cosim import paper_data
-
-SNR_CHANNELS = {"q": 0, "v": 1, "p": 2, "r": 3}
+from cosim.sinks.mavlink_sink import DEFAULT_URL as DEFAULT_MAVLINK_URL
+from cosim.slots import OUTPUT_SYMBOLS
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--plant", default="jsbsim", help="jsbsim (the stand-in, default) or paper (Eq. 39-42)")
+    p.add_argument("--plant", default="jsbsim", help="|".join(cfg.PLANTS) + ": the stand-in (default) or the paper's Eq. 39-42")
     p.add_argument("--aircraft", default="osprey", help="JSBSim config under aircraft/ (default osprey)")
-    p.add_argument("--duration", type=float, default=30.0, metavar="S", help="simulated seconds (30)")
+    p.add_argument("--duration", dest="duration_s", type=float, default=30.0, metavar="S",
+                   help="simulated seconds (30)")
     p.add_argument("--control-rate-hz", type=float, default=cfg.DEFAULT_CONTROL_RATE_HZ,
                    help="controller rate (%(default)g; the paper's gains need >= 300)")
     p.add_argument("--fdm-rate-hz", type=float, default=cfg.DEFAULT_FDM_RATE_HZ,
                    help="JSBSim / plant rate, a whole multiple of the controller rate (%(default)g)")
-    p.add_argument("--controller", default="rise-adaptive", help="rise-adaptive (default) or rise")
+    p.add_argument("--controller", default="rise-adaptive", help="|".join(cfg.CONTROLLERS) + " (default rise-adaptive)")
     p.add_argument("--self-tune", action="store_true", help="self-tuning K and beta, Eqs. (37)-(38)")
     p.add_argument("--gust", action="store_true", help="the paper's 1-cos gust (Eq. 42)")
     p.add_argument("--gust-magnitude-mps", type=float, default=paper_data.GUST_U_DS_MPS, help="U_ds (%(default)g)")
@@ -40,13 +42,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="H, the distance to the peak (%(default)g)")
     p.add_argument("--gust-start-s", type=float, default=GUST_START_S, help="sim time it starts (%(default)g)")
     p.add_argument("--gust-direction", default="down", help="|".join(DIRECTIONS_NED) + " (air motion)")
-    p.add_argument("--turbulence", default=None, help="light|moderate|severe (JSBSim Milspec/Tustin)")
+    p.add_argument("--turbulence", default=None, help="|".join(TURBULENCE_LEVELS) + " (JSBSim Milspec/Tustin)")
     p.add_argument("--snr-db", action="append", default=[], metavar="CH=DB",
-                   help="noise SNR on channel q|v|p|r, e.g. v=20 (default) or q=30; inf turns it off")
+                   help=f"noise SNR on channel {'|'.join(OUTPUT_SYMBOLS)}, e.g. v=20 (default) or q=30; inf turns it off")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--speed", type=float, default=None, help="1 real time, 0 as fast as possible")
     p.add_argument("--rerun", default=None, help="spawn|connect[=URL]|save=PATH|off")
-    p.add_argument("--mavlink", default="udpout:127.0.0.1:14550", help="pymavlink device string, or off")
+    p.add_argument("--mavlink", default=DEFAULT_MAVLINK_URL, help="pymavlink device string, or off")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the summary as JSON")
     p.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write PNGs of the traces")
 
@@ -57,10 +59,12 @@ def parse_snr(items: list[str]) -> tuple[float, ...]:
     for item in items:
         channel, _, value = item.partition("=")
         try:
-            snr[SNR_CHANNELS[channel.strip()]] = float(value)
-        except (KeyError, ValueError):
-            raise UsageError(f"--snr-db takes CH=DB with CH one of q, v, p, r and DB a number or inf; got {item!r}")
-        if math.isnan(snr[SNR_CHANNELS[channel.strip()]]):
+            slot = OUTPUT_SYMBOLS.index(channel.strip())
+            snr[slot] = float(value)
+        except ValueError:
+            raise UsageError(f"--snr-db takes CH=DB with CH one of {', '.join(OUTPUT_SYMBOLS)} and DB a number "
+                             f"or inf; got {item!r}")
+        if math.isnan(snr[slot]):
             raise UsageError(f"--snr-db {item}: an SNR must be a number of dB or inf, not NaN")
     return tuple(snr)
 
@@ -70,12 +74,12 @@ def config_from_args(args) -> cfg.FlightConfig:
                       args.gust_direction) if args.gust else None
     base = cfg.FlightConfig()
     return cfg.FlightConfig(
-        plant=args.plant, aircraft=args.aircraft, duration_s=args.duration,
+        plant=args.plant, aircraft=args.aircraft, duration_s=args.duration_s,
         control_rate_hz=args.control_rate_hz, fdm_rate_hz=args.fdm_rate_hz, controller=args.controller,
         gains=dataclasses.replace(base.gains, self_tune=args.self_tune), gust=gust,
         turbulence=args.turbulence, snr_db=parse_snr(args.snr_db), seed=args.seed,
         speed=0.0 if args.speed is None else args.speed,
-    ).validate()
+    )
 
 
 def build_observers(args, config):
@@ -95,7 +99,7 @@ def build_observers(args, config):
 
 def run(args) -> int:
     from cosim.flight import fly
-    from cosim.metrics import format_summary, summarize
+    from cosim.analysis.metrics import format_summary, summarize
 
     config = config_from_args(args)
     if args.plots is not None and args.plots.exists() and not args.plots.is_dir():
@@ -116,7 +120,7 @@ def run(args) -> int:
         write_json(args.json, summary)
         print(f"summary written to {args.json}")
     if args.plots:
-        from cosim.plots import write_plots
+        from cosim.analysis.plots import write_plots
 
         paths = write_plots(result.recording, args.plots, title=f"cosim fly --plant {config.plant}")
         print(f"plots written to {args.plots}/ ({', '.join(p.name for p in paths)})")
@@ -134,7 +138,7 @@ def settings_of(config: cfg.FlightConfig) -> dict:
         if dataclasses.is_dataclass(value):
             value = {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in vars(value).items()}
         out[f.name] = list(value) if isinstance(value, tuple) else value
-    out["control_dt_s"], out["fdm_dt_s"] = config.control_dt_s, 1.0 / config.fdm_rate_hz
+    out["control_dt_s"], out["fdm_dt_s"] = config.control_dt_s, config.fdm_dt_s
     return out
 
 

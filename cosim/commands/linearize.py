@@ -1,14 +1,13 @@
 """`cosim linearize`: linearise the stand-in at trim (jsbsim.FGLinearization) and compare with the paper's Eq. (40)."""
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from cosim import paper_data
-from cosim.errors import UsageError
-from cosim.fdm import KNOWN_AIRCRAFT, JSBSimFDM
-from cosim.linearize import INPUT_NAMES, STATE_NAMES, compare, entry_tolerance, linearize_at_trim
+from cosim.aircraft import KNOWN_AIRCRAFT
+from cosim.jsonio import write_json
+from cosim.slots import INPUT_SYMBOLS, STATE_NAMES
 
 NOTES = {
     ("A_lon", 0, 1): "dv/dalpha = g - (qS/m) dCD/dalpha: above g only with dCD/dalpha < 0, which the cambered polar "
@@ -23,6 +22,8 @@ def add_arguments(parser) -> None:
 
 
 def _entry_lines(name: str, entry: dict, rows: tuple[str, ...], cols: tuple[str, ...]) -> list[str]:
+    from cosim.analysis.linearization import entry_tolerance
+
     lines = [f"{name}: paper / stand-in / abs error / rel error"]
     paper = np.array(entry["paper"])
     tol = entry_tolerance(paper)
@@ -55,8 +56,9 @@ def _mode_lines(modes: dict) -> list[str]:
 
 
 def run(args) -> int:
-    if args.aircraft not in KNOWN_AIRCRAFT:
-        raise UsageError(f"unknown aircraft {args.aircraft!r}; known: {', '.join(KNOWN_AIRCRAFT)}")
+    from cosim.analysis.linearization import compare, linearize_at_trim
+    from cosim.plants.fdm import JSBSimFDM
+
     fdm = JSBSimFDM(args.aircraft)
     trim = fdm.trim(paper_data.V0_MPS, paper_data.ALTITUDE_M)
     model = linearize_at_trim(fdm, trim)
@@ -66,7 +68,7 @@ def run(args) -> int:
              "paper's A + df/dx"]
     lines += _entry_lines("A_lon", result["entries"]["A_lon"], lon, lon)
     lines += _entry_lines("A_lat", result["entries"]["A_lat"], lat, lat)
-    lines += _entry_lines("B_lat", result["entries"]["B_lat"], lat, INPUT_NAMES[2:4])
+    lines += _entry_lines("B_lat", result["entries"]["B_lat"], lat, INPUT_SYMBOLS[2:4])
     lines.append("B_lon (stand-in only; the paper's is missing), per [elevator_deg, thrust_n]:")
     lines += [f"  d{row}/dt: {b[0]: .5f} {b[1]: .5f}" for row, b in zip(lon, result["B_lon"])]
     lines.append("eigenvalues of the full Jacobian: paper | stand-in")
@@ -78,5 +80,5 @@ def run(args) -> int:
     lines.append(f"match with the paper: {'PASS' if result['pass'] else 'FAIL'}")
     print("\n".join(lines))
     if args.json is not None:
-        args.json.write_text(json.dumps(result, indent=1) + "\n")
+        write_json(args.json, result, indent=1)
     return 0

@@ -45,14 +45,13 @@ def format_tables(study: dict) -> str:
 def run(args) -> int:
     from tqdm import tqdm
 
-    from cosim.paper_experiment import job_count, run_study
+    from cosim.studies.paper_tables import job_count, run_study
 
     if args.runs < 1:
         raise UsageError(f"--runs must be at least 1, got {args.runs}")
     if args.workers < 1:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
-    base = cfg.FlightConfig(plant="paper", control_rate_hz=args.control_rate_hz,
-                            fdm_rate_hz=args.fdm_rate_hz).validate()
+    base = cfg.FlightConfig(plant="paper", control_rate_hz=args.control_rate_hz, fdm_rate_hz=args.fdm_rate_hz)
     total = job_count(args.runs)
     wall0 = time.perf_counter()
     with tqdm(total=total, unit="run", desc="cosim paper", file=sys.stderr, leave=False) as bar:
@@ -67,7 +66,7 @@ def run(args) -> int:
         write_json(args.json, study)
         print(f"tables written to {args.json}")
     if args.plots:
-        from cosim.plots import write_plots
+        from cosim.analysis.plots import write_plots
 
         paths = write_plots(recording, args.plots, title="paper plant, run 0")
         print(f"figures written to {args.plots}/ ({', '.join(p.name for p in paths)})")
@@ -75,12 +74,12 @@ def run(args) -> int:
 
 
 def _settings(base: cfg.FlightConfig, args, wall_s: float) -> dict:
-    from cosim.disturbances import GUST_START_S
-    from cosim.linearize import STATE_NAMES
-    from cosim.paper_experiment import DURATION_S, STEADY_WINDOW_S, X0_SPREAD
+    from cosim.environment.gust import GUST_START_S
+    from cosim.slots import STATE_NAMES
+    from cosim.studies.paper_tables import DURATION_S, STEADY_WINDOW_S, X0_SPREAD
 
     return {"runs": args.runs, "seed": args.seed, "workers": args.workers,
-            "control_rate_hz": base.control_rate_hz, "plant_step_s": 1.0 / base.fdm_rate_hz,
+            "control_rate_hz": base.control_rate_hz, "plant_step_s": base.fdm_dt_s,
             "duration_s": DURATION_S, "steady_window_s": [DURATION_S - STEADY_WINDOW_S, DURATION_S],
             "gust_start_s": GUST_START_S, "snr_db": list(base.snr_db),
             "initial_spread_half_width": dict(zip(STATE_NAMES, X0_SPREAD.tolist())),

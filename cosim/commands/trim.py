@@ -1,12 +1,12 @@
 """`cosim trim`: trim the JSBSim stand-in in steady level flight and print the operating point."""
 
-import json
 from pathlib import Path
 
 import numpy as np
 
+from cosim.aircraft import KNOWN_AIRCRAFT, TrimPoint
 from cosim.errors import UsageError
-from cosim.fdm import KNOWN_AIRCRAFT, JSBSimFDM, TrimPoint
+from cosim.jsonio import write_json
 
 
 def add_arguments(parser) -> None:
@@ -14,12 +14,6 @@ def add_arguments(parser) -> None:
     parser.add_argument("--airspeed-mps", type=float, default=25.0, help="true airspeed, m/s (default 25)")
     parser.add_argument("--altitude-m", type=float, default=60.0, help="altitude above sea level, m (default 60)")
     parser.add_argument("--json", type=Path, default=None, metavar="PATH", help="also write the trim as JSON")
-
-
-def trim_to_dict(trim: TrimPoint) -> dict:
-    """JSON-ready trim; `u_si` = [elevator_rad, thrust_n, aileron_rad, rudder_rad]."""
-    return {"airspeed_mps": trim.airspeed_mps, "altitude_m": trim.altitude_m, "alpha_rad": trim.alpha_rad,
-            "theta_rad": trim.theta_rad, "u_si": trim.u_si.tolist(), "residuals": trim.residuals}
 
 
 def format_trim(trim: TrimPoint) -> str:
@@ -41,8 +35,10 @@ def format_trim(trim: TrimPoint) -> str:
 def run(args) -> int:
     if not (args.airspeed_mps > 0.0):
         raise UsageError(f"--airspeed-mps must be positive, got {args.airspeed_mps}")
+    from cosim.plants.fdm import JSBSimFDM
+
     trim = JSBSimFDM(args.aircraft).trim(args.airspeed_mps, args.altitude_m)
     print(format_trim(trim))
     if args.json is not None:
-        args.json.write_text(json.dumps(trim_to_dict(trim), indent=1) + "\n")
+        write_json(args.json, trim.to_dict(), indent=1)
     return 0

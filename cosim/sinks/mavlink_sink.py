@@ -55,6 +55,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from cosim.errors import SimulationError, UsageError
 from cosim.observer import Outcome, RunInfo, Tick
 from cosim.sinks.mavlink_params import GainParams, ParamEntry
+from cosim.slots import OUTPUT_SYMBOLS
 
 DEFAULT_URL = "udpout:127.0.0.1:14550"
 
@@ -69,7 +70,7 @@ STREAM_RATES_HZ = (
 )
 """(message, nominal rate in Hz of sim time), as in the module docstring's table."""
 
-ERROR_NAMES = ("E_Q", "E_V", "E_P", "E_R")
+ERROR_NAMES = tuple(f"E_{symbol.upper()}" for symbol in OUTPUT_SYMBOLS)
 """NAMED_VALUE_FLOAT names of the tracking error slots `e = [q, v, p, r]` (rad/s, m/s, rad/s, rad/s)."""
 
 MAX_READS_PER_TICK = 8

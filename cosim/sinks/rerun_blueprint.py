@@ -6,7 +6,7 @@ Entity tree (all series on the `sim_time` timeline, a duration in seconds = `Tic
 - `inputs/{elevator,thrust,aileron,rudder}`: four series `[applied, commanded, min, max]`, paper input
   units (deg, N, deg, deg), perturbations from trim.
 - `adaptation/K`, `adaptation/beta`: four series each, one per output channel; `adaptation/phi_norm`.
-- `environment/{gust_down_mps, alpha_deg, airspeed_mps, altitude_m}`.
+- `environment/{gust_mps, alpha_deg, airspeed_mps, altitude_m}` (`gust_mps`: the gust's magnitude).
 - `world`: NED frame (x north, y east, z down; `ViewCoordinates.RIGHT_HAND_Z_DOWN`), metres from home.
   `world/aircraft` carries the body-to-NED `Transform3D` (body axes FRD); `world/aircraft/shape` holds
   boxes for fuselage, wing and tail; `world/path` holds the flown path as one line strip per chunk.
@@ -18,10 +18,12 @@ from __future__ import annotations
 import rerun as rr
 import rerun.blueprint as rrb
 
+from cosim.slots import INPUTS, OUTPUTS
+
 TIMELINE = "sim_time"
 
-OUTPUT_LABELS = (("q", "rad/s"), ("v", "m/s"), ("p", "rad/s"), ("r", "rad/s"))
-INPUT_LABELS = (("elevator", "deg"), ("thrust", "N"), ("aileron", "deg"), ("rudder", "deg"))
+OUTPUT_LABELS = tuple((s.symbol, s.unit) for s in OUTPUTS)
+INPUT_LABELS = tuple((s.symbol, s.unit) for s in INPUTS)
 OUTPUT_PATHS = tuple(f"outputs/{name}" for name, _ in OUTPUT_LABELS)
 INPUT_PATHS = tuple(f"inputs/{name}" for name, _ in INPUT_LABELS)
 ERRORS_PATH = "errors"
@@ -29,13 +31,13 @@ GAIN_K_PATH = "adaptation/K"
 GAIN_BETA_PATH = "adaptation/beta"
 PHI_NORM_PATH = "adaptation/phi_norm"
 ENVIRONMENT_PATHS = (
-    "environment/gust_down_mps",
+    "environment/gust_mps",
     "environment/alpha_deg",
     "environment/airspeed_mps",
     "environment/altitude_m",
 )
 """One plot each, in the column order of the sink's environment buffer."""
-ENVIRONMENT_TITLES = ("gust, down [m/s]", "alpha [deg]", "airspeed [m/s]", "altitude [m]")
+ENVIRONMENT_TITLES = ("gust |w| [m/s]", "alpha [deg]", "airspeed [m/s]", "altitude [m]")
 WORLD_PATH = "world"
 AIRCRAFT_PATH = "world/aircraft"
 FLIGHT_PATH_PATH = "world/path"

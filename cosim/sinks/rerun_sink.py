@@ -22,6 +22,7 @@ import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 from urllib.parse import urlsplit
 
 import numpy as np
@@ -53,7 +54,7 @@ _OUTCOME_LEVELS = {"completed": rr.TextLogLevel.INFO, "diverged": rr.TextLogLeve
 class RerunTarget:
     """Where the recording goes: `kind` is 'spawn', 'connect' (to `url`), 'save' (to `path`) or 'off'."""
 
-    kind: str
+    kind: Literal["spawn", "connect", "save", "off"]
     url: str = DEFAULT_URL
     path: Path = DEFAULT_SAVE_PATH
 
@@ -145,7 +146,7 @@ class _TickBuffer:
         self.K = np.zeros((n_rows, 4))
         self.beta = np.zeros((n_rows, 4))
         self.phi_norm = np.zeros(n_rows)
-        self.environment = np.zeros((n_rows, 4))  # [gust_down_mps, alpha_rad, airspeed_mps, altitude_m]
+        self.environment = np.zeros((n_rows, 4))  # [gust_mps, alpha_rad, airspeed_mps, altitude_m]
         self.n_pose = 0
         self.pose_t_s = np.zeros(n_pose_rows)
         self.position_ned_m = np.zeros((n_pose_rows, 3))
@@ -204,7 +205,7 @@ class RerunSink:
         buf.K[i] = tick.K
         buf.beta[i] = tick.beta
         buf.phi_norm[i] = tick.phi_norm
-        buf.environment[i] = (tick.gust_down_mps, tick.alpha_rad, tick.airspeed_mps, tick.altitude_m)
+        buf.environment[i] = (tick.gust_mps, tick.alpha_rad, tick.airspeed_mps, tick.altitude_m)
         if tick.k % self._pose_every == 0:
             j = buf.n_pose
             buf.pose_t_s[j] = tick.t_s

@@ -1,4 +1,4 @@
-"""The JSBSim adapter: the only module that knows feet, knots, slugs and pounds.
+"""The JSBSim adapter: the only module that imports jsbsim and knows feet, knots, slugs and pounds.
 
 Everything it hands out is SI. Control vector slots (absolute, not perturbations):
 `u_si = [elevator_rad, thrust_n, aileron_rad, rudder_rad]`; positive elevator is trailing edge down
@@ -7,34 +7,26 @@ Paper state slots (perturbations from trim): `x = [v, alpha, q, theta, beta, p, 
 m/s, rad, rad/s, rad, rad, rad/s, rad/s, rad, where v is airspeed minus the trim airspeed.
 """
 
+from __future__ import annotations
+
 import contextlib
 import os
 import sys
-from dataclasses import dataclass
-from pathlib import Path
+from typing import NamedTuple
 
 import jsbsim
 import numpy as np
 
-from cosim.errors import SimulationError, UsageError
+from cosim.aircraft import ROOT_DIR, TrimPoint, check_aircraft
+from cosim.environment.turbulence import TURBULENCE_LEVELS
+from cosim.errors import SettingError, SimulationError
 
 M_PER_FT = 0.3048
 N_PER_LBF = 4.4482216152605
 KG_PER_SLUG = 14.5939029372
-ROOT_DIR = Path(__file__).resolve().parents[1]
-AIRCRAFT_DIR = ROOT_DIR / "aircraft"
-KNOWN_AIRCRAFT: tuple[str, ...] = tuple(
-    sorted(d.name for d in AIRCRAFT_DIR.iterdir() if (d / f"{d.name}.xml").is_file())
-)
 
 SURFACE_LIMIT_RAD = np.deg2rad(25.0)  # the FCS gain of every surface channel (aircraft XML)
 THRUST_MAX_N = 40.0                   # full-throttle thrust of the direct-thrust motor (aircraft XML)
-TURBULENCE_LEVELS = {
-    # MIL-F-8785C via JSBSim's Milspec model: (wind speed at 20 ft in kt, probability-of-exceedance index)
-    "light": (15.0, 3),
-    "moderate": (30.0, 4),
-    "severe": (45.0, 6),
-}
 TURB_TYPE_MILSPEC = 3
 
 _CONTROL_CMDS = ("fcs/elevator-cmd-norm", "fcs/throttle-cmd-norm", "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm")
@@ -82,24 +74,10 @@ def _quiet_stdout():
             os.close(saved)
 
 
-@dataclass(frozen=True)
-class TrimPoint:
-    """A trimmed steady level flight. `u_si` = absolute `[elevator_rad, thrust_n, aileron_rad, rudder_rad]`;
-    `residuals` = body accelerations left by the trim, SI, keyed udot_mps2 ... rdot_rps2."""
-
-    airspeed_mps: float
-    altitude_m: float
-    alpha_rad: float
-    theta_rad: float
-    u_si: np.ndarray
-    residuals: dict[str, float]
-
-
-@dataclass(frozen=True)
-class FlightSample:
-    """One SI snapshot. Rates are body rates; `accel_body_mps2` is the specific force an IMU at the CG reads
-    (body x, y, z); `velocity_ned_mps` and `wind_ned_mps` are north, east, down; altitude above sea level
-    (flat ground at 0 m)."""
+class FdmSample(NamedTuple):
+    """One SI snapshot of the FDM. Rates are body rates (rad/s); `accel_*_mps2` is the specific force an IMU
+    at the CG reads (body x, y, z); `v_*_mps` and `wind_*_mps` are north, east, down; `altitude_m` above sea
+    level (flat ground at 0 m); angles in rad; latitude geodetic and longitude in degrees."""
 
     airspeed_mps: float
     alpha_rad: float
@@ -113,9 +91,15 @@ class FlightSample:
     altitude_m: float
     lat_deg: float
     lon_deg: float
-    velocity_ned_mps: np.ndarray
-    accel_body_mps2: np.ndarray
-    wind_ned_mps: np.ndarray
+    v_north_mps: float
+    v_east_mps: float
+    v_down_mps: float
+    accel_x_mps2: float
+    accel_y_mps2: float
+    accel_z_mps2: float
+    wind_north_mps: float
+    wind_east_mps: float
+    wind_down_mps: float
     thrust_n: float
 
 
@@ -126,10 +110,9 @@ class JSBSimFDM:
     U_MAX_SI = np.array([SURFACE_LIMIT_RAD, THRUST_MAX_N, SURFACE_LIMIT_RAD, SURFACE_LIMIT_RAD])
 
     def __init__(self, aircraft: str = "osprey", fdm_rate_hz: float = 1000.0):
-        if aircraft not in KNOWN_AIRCRAFT:
-            raise UsageError(f"unknown aircraft {aircraft!r}; known: {', '.join(KNOWN_AIRCRAFT)}")
+        check_aircraft(aircraft)
         if not fdm_rate_hz > 0.0:
-            raise UsageError(f"fdm rate must be positive, got {fdm_rate_hz} Hz")
+            raise SettingError("fdm_rate_hz", f"must be positive, got {fdm_rate_hz} Hz")
         self.aircraft = aircraft
         self._dt_s = 1.0 / fdm_rate_hz
         jsbsim.FGJSBBase().debug_lvl = 0
@@ -237,37 +220,22 @@ class JSBSimFDM:
             fdm["atmosphere/turb-type"] = 0
             return
         if level not in TURBULENCE_LEVELS:
-            raise UsageError(f"unknown turbulence level {level!r}; known: None, {', '.join(TURBULENCE_LEVELS)}")
-        windspeed_kt, severity = TURBULENCE_LEVELS[level]
+            raise SettingError("turbulence", f"must be None or one of {', '.join(TURBULENCE_LEVELS)}; got {level!r}")
+        spec = TURBULENCE_LEVELS[level]
         fdm["atmosphere/turb-type"] = TURB_TYPE_MILSPEC
-        fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = windspeed_kt * 1852.0 / 3600.0 / M_PER_FT
-        fdm["atmosphere/turbulence/milspec/severity"] = severity
+        fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = spec.wind_at_20ft_mps / M_PER_FT
+        fdm["atmosphere/turbulence/milspec/severity"] = spec.severity_index
 
     def step(self) -> None:
         """Advance one FDM step of `dt_s`."""
         if not self._fdm.run():
             raise SimulationError("JSBSim stopped")
 
-    def sample_si(self) -> tuple[float, ...]:
-        """The current state as plain SI floats (the loop's fast path): `(airspeed_mps, alpha_rad, beta_rad,
-        p_rps, q_rps, r_rps, roll_rad, pitch_rad, yaw_rad, altitude_m, lat_deg, lon_deg, v_north_mps,
-        v_east_mps, v_down_mps, accel_x_mps2, accel_y_mps2, accel_z_mps2, wind_north_mps, wind_east_mps,
-        wind_down_mps, thrust_n)`; the fields of `FlightSample` in its order, vectors flattened."""
+    def sample_si(self) -> FdmSample:
+        """The current state as plain SI floats (the loop's fast path)."""
         (vt, alpha, beta, p, q, r, phi, theta, psi, h, lat, lon, vn, ve, vd, fx, fy, fz, mass,
          wn, we, wd, thrust) = [node.get_double_value() for node in self._sampled]
         accel_scale = N_PER_LBF / (mass * KG_PER_SLUG)
-        return (vt * M_PER_FT, alpha, beta, p, q, r, phi, theta, psi, h * M_PER_FT, lat, lon,
-                vn * M_PER_FT, ve * M_PER_FT, vd * M_PER_FT, fx * accel_scale, fy * accel_scale, fz * accel_scale,
-                wn * M_PER_FT, we * M_PER_FT, wd * M_PER_FT, thrust * N_PER_LBF)
-
-    def sample(self) -> FlightSample:
-        """The current state in SI."""
-        v = self.sample_si()
-        return FlightSample(*v[:12], velocity_ned_mps=np.array(v[12:15]), accel_body_mps2=np.array(v[15:18]),
-                            wind_ned_mps=np.array(v[18:21]), thrust_n=v[21])
-
-    def paper_state(self, trim: TrimPoint) -> np.ndarray:
-        """`[v, alpha, q, theta, beta, p, r, phi]` perturbation from `trim` (m/s, rad, rad/s, rad, ...)."""
-        s = self.sample()
-        return np.array([s.airspeed_mps - trim.airspeed_mps, s.alpha_rad - trim.alpha_rad, s.q_rps,
-                         s.pitch_rad - trim.theta_rad, s.beta_rad, s.p_rps, s.r_rps, s.roll_rad])
+        return FdmSample(vt * M_PER_FT, alpha, beta, p, q, r, phi, theta, psi, h * M_PER_FT, lat, lon,
+                         vn * M_PER_FT, ve * M_PER_FT, vd * M_PER_FT, fx * accel_scale, fy * accel_scale,
+                         fz * accel_scale, wn * M_PER_FT, we * M_PER_FT, wd * M_PER_FT, thrust * N_PER_LBF)

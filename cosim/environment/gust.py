@@ -1,16 +1,10 @@
-"""Disturbances of the loop: the FAA 1-cos discrete gust on distance flown, and seeded sensor noise.
+"""The FAA 1-cos discrete gust on distance flown, as a NED wind vector.
 
 Gust (14 CFR 25.341, the paper's Eq. 42): `w(s) = U_ds/2 * (1 - cos(pi s / H))` for `0 <= s <= 2H`, zero
 outside, where `s` is the distance flown (m) since the gust started. Defaults are the paper's downdraft,
 U_ds = 10.12 m/s, H = 15.24 m. The paper does not say when the gust starts; this project starts it at
 t = 10 s (`GUST_START_S`), after the initial transient and two seconds before the steady-state window
 of a 30 s run could begin, and keeps that fixed.
-
-Noise: additive white Gaussian noise on each measured output `[q, v, p, r]` at an SNR in dB. The signal
-power is defined causally as the running mean square of the reference output of that channel up to the
-current tick (the measured signal is what the aircraft is asked to track); the noise standard deviation at
-tick k is `sqrt(P_k / 10**(snr_db / 10))`. An SNR of +inf switches a channel off. The paper's default is
-20 dB on velocity only.
 """
 
 from __future__ import annotations
@@ -56,7 +50,8 @@ class CosineGust:
 
 
 class GustTracker:
-    """Integrates the distance flown since the gust started, one FDM step at a time."""
+    """Integrates the distance flown since the gust started, one FDM step at a time; `speed_mps` is the
+    gust's magnitude now (m/s, >= 0)."""
 
     def __init__(self, gust: CosineGust | None, fdm_dt_s: float):
         self.gust = gust
@@ -64,14 +59,11 @@ class GustTracker:
         self.start_step = -1 if gust is None else int(round(gust.start_s / fdm_dt_s))
         self.distance_m = 0.0
         self.speed_mps = 0.0
-        self._unit = np.zeros(3) if gust is None else gust.unit_ned
-        self._calm = self._unit * 0.0
+        self.unit_ned = np.zeros(3) if gust is None else gust.unit_ned
+        """The direction the air moves, NED unit vector (zeros without a gust): the gust now is
+        `unit_ned * speed_mps` (m/s)."""
+        self._calm = self.unit_ned * 0.0
         self._calm.flags.writeable = False
-
-    @property
-    def down_mps(self) -> float:
-        """The down component of the gust now (m/s, + is a downdraft)."""
-        return self.speed_mps * self._unit[2]
 
     def wind_ned_mps(self, fdm_step: int, airspeed_mps: float) -> np.ndarray:
         """Wind to apply over FDM step `fdm_step` (integer), given the current airspeed. Outside the gust it
@@ -81,20 +73,4 @@ class GustTracker:
         if fdm_step > self.start_step:
             self.distance_m += airspeed_mps * self.fdm_dt_s
         self.speed_mps = self.gust.speed_mps(self.distance_m)
-        return self._calm if self.speed_mps == 0.0 else self._unit * self.speed_mps
-
-
-class SensorNoise:
-    """Seeded AWGN on the outputs `[q, v, p, r]` at per-channel SNRs (dB), with causal signal power."""
-
-    def __init__(self, snr_db: np.ndarray, n_ticks: int, seed: int):
-        self.snr_db = np.asarray(snr_db, dtype=float)
-        self._inv_snr = 10.0 ** (-self.snr_db / 10.0)  # 0 where snr is +inf
-        self._draws = np.random.default_rng(seed).standard_normal((n_ticks, 4))
-        self._power_sum = np.zeros(4)
-
-    def sample(self, k: int, y_ref: np.ndarray) -> np.ndarray:
-        """Noise for tick `k` (0-based, called once per tick in order), given the reference output."""
-        self._power_sum += y_ref * y_ref
-        sigma = np.sqrt(self._power_sum / (k + 1) * self._inv_snr)
-        return sigma * self._draws[k]
+        return self._calm if self.speed_mps == 0.0 else self.unit_ned * self.speed_mps

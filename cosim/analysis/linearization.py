@@ -1,100 +1,37 @@
-"""Linearise the JSBSim stand-in at trim, compare it with the paper's Eq. (40), and keep the derived linear model.
+"""The stand-in's linearisation at trim against the paper's Eq. (40): entry and eigenvalue tolerances, modes.
 
 Slots: `x = [v, alpha, q, theta, beta, p, r, phi]` (m/s, rad, rad/s, rad, rad, rad/s, rad/s, rad, perturbations
 from trim), `u = [elevator_deg, thrust_n, aileron_deg, rudder_deg]` (the paper's units, `cosim.units`),
-`y = C x = [q, v, p, r]`. The linearisation is JSBSim's own (jsbsim.FGLinearization, via `JSBSimFDM.linearize`).
+`y = C x = [q, v, p, r]`. The linearisation is JSBSim's own (jsbsim.FGLinearization, via `JSBSimFDM.linearize`);
+the model it gives is kept by `cosim.aircraft`.
 """
 
-import hashlib
-import json
-from dataclasses import dataclass
-from pathlib import Path
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from cosim import paper_data
-from cosim.config import INPUT_NAMES
-from cosim.errors import SimulationError
-from cosim.fdm import AIRCRAFT_DIR, JSBSimFDM, TrimPoint
+from cosim.aircraft import LinearModel, TrimPoint
 from cosim.units import PAPER_PER_SI
 
-C_OUTPUT = np.zeros((4, 8))
-C_OUTPUT[0, 2] = C_OUTPUT[1, 0] = C_OUTPUT[2, 5] = C_OUTPUT[3, 6] = 1.0
-"""y = [q, v, p, r] = C x (the paper's C, Eq. 40)."""
-
-PAPER_FORM_GRAVITY = np.zeros((8, 8))
-PAPER_FORM_GRAVITY[0, 3] = -paper_data.GRAVITY_MPS2
-PAPER_FORM_GRAVITY[4, 7] = paper_data.F_LAT_BANK_GAIN
-"""df/dx at trim of the paper's f (Eq. 41): A_full - this is comparable with the paper's A."""
+if TYPE_CHECKING:
+    from cosim.plants.fdm import JSBSimFDM
 
 RELATIVE_TOLERANCE = 0.10   # entries and eigenvalues of magnitude >= LARGE
 ABSOLUTE_TOLERANCE = 0.10   # entries smaller than LARGE
 EIGEN_ABSOLUTE_TOLERANCE = 0.05
 LARGE = 0.5
 LON, LAT = slice(0, 4), slice(4, 8)
-STATE_NAMES = ("v", "alpha", "q", "theta", "beta", "p", "r", "phi")
-
-
-@dataclass(frozen=True)
-class LinearModel:
-    """The stand-in's linear model at trim. `A_full` 8x8 (gravity included), `A_paper_form` = A_full minus the
-    paper's gravity terms (comparable with `paper_data.A`), `B` 8x4 per paper input unit, `C` 4x8, `trim`."""
-
-    A_full: np.ndarray
-    A_paper_form: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    trim: TrimPoint
-
-
-def model_path(aircraft: str = "osprey") -> Path:
-    return AIRCRAFT_DIR / aircraft / "linear_model.json"
-
-
-def xml_sha256(aircraft: str = "osprey") -> str:
-    """sha256 over the aircraft's XML files (sorted by name), which the linear model is derived from."""
-    digest = hashlib.sha256()
-    for path in sorted((AIRCRAFT_DIR / aircraft).glob("*.xml")):
-        digest.update(path.name.encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()
 
 
 def linearize_at_trim(fdm: JSBSimFDM, trim: TrimPoint) -> LinearModel:
     """Linearise `fdm`, which must sit at `trim`; B converted to the paper's input units."""
     a_full, b_si = fdm.linearize()
-    return LinearModel(A_full=a_full, A_paper_form=a_full - PAPER_FORM_GRAVITY, B=b_si / PAPER_PER_SI[None, :],
-                       C=C_OUTPUT.copy(), trim=trim)
-
-
-def write_linear_model(model: LinearModel, aircraft: str = "osprey") -> Path:
-    """Write the model file with the sha256 of the XML it came from."""
-    trim = model.trim
-    data = {
-        "aircraft": aircraft,
-        "states": STATE_NAMES, "inputs": INPUT_NAMES, "outputs": ("q", "v", "p", "r"),
-        "A_full": model.A_full.tolist(), "A_paper_form": model.A_paper_form.tolist(),
-        "B": model.B.tolist(), "C": model.C.tolist(),
-        "trim": {"airspeed_mps": trim.airspeed_mps, "altitude_m": trim.altitude_m, "alpha_rad": trim.alpha_rad,
-                 "theta_rad": trim.theta_rad, "u_si": trim.u_si.tolist(), "residuals": trim.residuals},
-        "xml_sha256": xml_sha256(aircraft),
-    }
-    path = model_path(aircraft)
-    path.write_text(json.dumps(data, indent=1) + "\n")
-    return path
-
-
-def load_linear_model(aircraft: str = "osprey") -> LinearModel:
-    """The checked-in linear model; SimulationError if the aircraft XML changed since it was derived."""
-    data = json.loads(model_path(aircraft).read_text())
-    if data["xml_sha256"] != xml_sha256(aircraft):
-        raise SimulationError(f"{model_path(aircraft).name} of {aircraft} is stale: re-run scripts/fit_aircraft.py")
-    t = data["trim"]
-    trim = TrimPoint(airspeed_mps=t["airspeed_mps"], altitude_m=t["altitude_m"], alpha_rad=t["alpha_rad"],
-                     theta_rad=t["theta_rad"], u_si=np.array(t["u_si"]), residuals=t["residuals"])
-    return LinearModel(A_full=np.array(data["A_full"]), A_paper_form=np.array(data["A_paper_form"]),
-                       B=np.array(data["B"]), C=np.array(data["C"]), trim=trim)
+    return LinearModel(A_full=a_full, A_paper_form=a_full - paper_data.gravity_jacobian(),
+                       B=b_si / PAPER_PER_SI[None, :], C=paper_data.C.copy(), trim=trim)
 
 
 def entry_tolerance(paper: np.ndarray) -> np.ndarray:

@@ -29,7 +29,6 @@ from scipy.linalg import block_diag
 from cosim import paper_data
 from cosim.geodesy import geodetic_from_ned
 from cosim.observer import Tick
-from controller.reference import PAPER_C
 
 HOME_LAT_DEG = 29.6516
 HOME_LON_DEG = -82.3248
@@ -49,7 +48,7 @@ class PaperPlant:
         self.x = np.zeros(8) if x0 is None else np.array(x0, dtype=float)
         self.u_min = np.full(4, -np.inf)
         self.u_max = np.full(4, np.inf)
-        self.trim_airspeed_mps = paper_data.V0_MPS
+        self._trim_airspeed_mps = paper_data.V0_MPS
         self.trim_alpha_rad = trim_alpha_rad
         self.trim_theta_rad = trim_theta_rad
         self.home_lat_deg, self.home_lon_deg, self.home_alt_m = HOME_LAT_DEG, HOME_LON_DEG, paper_data.ALTITUDE_M
@@ -92,19 +91,19 @@ class PaperPlant:
     def _velocity_ned_mps(self, v: float, alpha: float, theta: float) -> np.ndarray:
         """NED velocity (m/s) from the state slots v, alpha, theta (plain floats)."""
         gamma = (self.trim_theta_rad + theta) - (self.trim_alpha_rad + alpha)
-        speed = self.trim_airspeed_mps + v
+        speed = self._trim_airspeed_mps + v
         horizontal = speed * math.cos(gamma)
         return np.array([horizontal * math.cos(self.yaw_rad), horizontal * math.sin(self.yaw_rad),
                          -speed * math.sin(gamma)])
 
     def outputs(self) -> np.ndarray:
-        return PAPER_C @ self.x
+        return paper_data.C @ self.x
 
     def sample(self, tick: Tick) -> None:
         v, alpha, q, theta, beta, p, r, phi = self.x.tolist()
         g = paper_data.GRAVITY_MPS2
         pitch = self.trim_theta_rad + theta
-        speed = self.trim_airspeed_mps + v
+        speed = self._trim_airspeed_mps + v
         tick.alpha_rad = self.trim_alpha_rad + alpha
         tick.beta_rad = beta
         tick.airspeed_mps = speed

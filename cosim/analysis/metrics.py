@@ -5,7 +5,7 @@
   of the configured duration (None when the run stopped before the window began).
 - `control_effort_rms`: RMS of the applied input perturbation per input (paper units).
 - `saturation_pct`: share of ticks at which an input was clipped at its limit.
-- `gust_peak_mps`: the largest gust speed seen; `wall_s` and `realtime_factor` (sim time / wall time).
+- `gust_peak_mps`: the largest gust magnitude seen (any direction); `wall_s` and `realtime_factor` (sim time / wall time).
 - `gust_settling_s`: per output, the seconds from the gust's onset until |e| stays below `SETTLE_BOUNDS`
   for `SETTLE_HOLD_S` (None if it never does, or there was no gust); the paper's gust lasts 2H/V = 1.22 s.
   `gust_peak_error`: max |e| per output while the gust blows.
@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from cosim.config import INPUT_NAMES, OUTPUT_NAMES, FlightConfig
+from cosim.config import FlightConfig
 from cosim.recorder import Recording
+from cosim.slots import INPUT_NAMES, OUTPUT_NAMES
 
 
 SETTLE_BOUNDS = np.array([5e-3, 5e-2, 5e-3, 5e-3])
@@ -29,13 +30,13 @@ SETTLE_HOLD_S = 2.0
 
 def gust_peak_error(recording: Recording) -> np.ndarray | None:
     """Per output: max |e| over the ticks where the gust is nonzero (None without a gust)."""
-    gusty = np.flatnonzero(recording["gust_down_mps"])
+    gusty = np.flatnonzero(recording["gust_mps"])
     return None if gusty.size == 0 else np.max(np.abs(recording["e"][gusty[0]:gusty[-1] + 1]), axis=0)
 
 
 def gust_settling_s(recording: Recording, hold_ticks: int) -> np.ndarray | None:
     """Per output: time from the gust's first nonzero tick until |e| < SETTLE_BOUNDS for `hold_ticks` on end."""
-    gusty = np.flatnonzero(recording["gust_down_mps"])
+    gusty = np.flatnonzero(recording["gust_mps"])
     if gusty.size == 0:
         return None
     start = gusty[0]
@@ -74,7 +75,7 @@ def summarize(recording: Recording, config: FlightConfig, wall_s: float) -> dict
         "max_steady_state_error": _per(OUTPUT_NAMES, max_ss),
         "control_effort_rms": _per(INPUT_NAMES, np.sqrt(np.mean(recording["u_applied"] ** 2, axis=0))),
         "saturation_pct": _per(INPUT_NAMES, 100.0 * np.mean(recording["saturated"], axis=0)),
-        "gust_peak_mps": float(np.max(np.abs(recording["gust_down_mps"]), initial=0.0)),
+        "gust_peak_mps": float(np.max(recording["gust_mps"], initial=0.0)),
         "gust_settling_s": None if settling is None else _per(OUTPUT_NAMES, settling),
         "gust_peak_error": None if settling is None else _per(OUTPUT_NAMES, gust_peak_error(recording)),
         "settle_bounds": _per(OUTPUT_NAMES, SETTLE_BOUNDS),

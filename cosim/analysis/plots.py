@@ -16,10 +16,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from cosim.config import INPUT_NAMES  # noqa: E402
 from cosim.recorder import Recording  # noqa: E402
+from cosim.slots import INPUTS, OUTPUTS  # noqa: E402
 
-OUTPUT_LABELS = ("pitch rate q [rad/s]", "velocity v [m/s]", "roll rate p [rad/s]", "yaw rate r [rad/s]")
 PAPER_FIGURE_ORDER = (1, 0, 2, 3)  # the paper shows velocity first
 
 
@@ -46,14 +45,14 @@ def write_plots(recording: Recording, out_dir: Path, title: str = "") -> list[Pa
     for ax, i in zip(axes, PAPER_FIGURE_ORDER):
         ax.plot(t, recording["y"][:, i], label="actual")
         ax.plot(t, recording["y_ref"][:, i], "--", label="reference")
-        ax.set_ylabel(OUTPUT_LABELS[i])
+        ax.set_ylabel(OUTPUTS[i].axis_label)
     axes[0].legend(loc="upper right")
     paths.append(_save(fig, out_dir / "outputs.png"))
 
     fig, axes = _grid(f"{title}: tracking errors e = y - y_m")
     for ax, i in zip(axes, PAPER_FIGURE_ORDER):
         ax.plot(t, recording["e"][:, i])
-        ax.set_ylabel(OUTPUT_LABELS[i].split(" [")[0] + " error")
+        ax.set_ylabel(f"{OUTPUTS[i].label} error")
     paths.append(_save(fig, out_dir / "errors.png"))
 
     fig, axes = _grid(f"{title}: inputs (perturbations from trim) and limits")
@@ -63,12 +62,12 @@ def write_plots(recording: Recording, out_dir: Path, title: str = "") -> list[Pa
         for bound in (run.u_min[i], run.u_max[i]):
             if np.isfinite(bound):
                 ax.axhline(bound, color="r", ls=":", lw=1)
-        ax.set_ylabel(INPUT_NAMES[i])
+        ax.set_ylabel(INPUTS[i].name)
     paths.append(_save(fig, out_dir / "inputs.png"))
 
     fig, axes = _grid(f"{title}: environment")
-    for ax, name, label in zip(axes, ("gust_down_mps", "alpha_rad", "airspeed_mps", "altitude_m"),
-                               ("gust (down) [m/s]", "alpha [rad]", "airspeed [m/s]", "altitude [m]")):
+    for ax, name, label in zip(axes, ("gust_mps", "alpha_rad", "airspeed_mps", "altitude_m"),
+                               ("gust |w| [m/s]", "alpha [rad]", "airspeed [m/s]", "altitude [m]")):
         ax.plot(t, recording[name])
         ax.set_ylabel(label)
     paths.append(_save(fig, out_dir / "environment.png"))

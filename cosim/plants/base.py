@@ -1,4 +1,4 @@
-"""The plants the bridge can fly: the paper's linear Osprey and the JSBSim stand-in, behind one interface.
+"""The interface every plant gives the bridge (the paper's linear Osprey and the JSBSim stand-in).
 
 Both take the controller's input as a perturbation from trim in the paper's units
 `u_paper = [elevator_deg, thrust_n, aileron_deg, rudder_deg]` and give the outputs
@@ -13,7 +13,6 @@ from typing import Protocol
 
 import numpy as np
 
-from cosim import paper_data
 from cosim.observer import Tick
 
 
@@ -22,7 +21,6 @@ class Plant(Protocol):
     dt_s: float
     u_min: np.ndarray
     u_max: np.ndarray
-    trim_airspeed_mps: float
     home_lat_deg: float
     home_lon_deg: float
     home_alt_m: float

@@ -26,10 +26,11 @@ from typing import Callable
 import numpy as np
 
 from controller import RiseGains
-from cosim.config import OUTPUT_NAMES, FlightConfig
-from cosim.disturbances import CosineGust
+from cosim.analysis.metrics import steady_state_mask
+from cosim.config import FlightConfig
+from cosim.environment.gust import CosineGust
 from cosim.flight import fly
-from cosim.metrics import steady_state_mask
+from cosim.slots import OUTPUT_NAMES
 
 DURATION_S = 30.0
 STEADY_WINDOW_S = 10.0

@@ -1,0 +1,108 @@
+"""The aircraft configs under `aircraft/` and what is derived from them, without JSBSim.
+
+Owns: where the configs live (`AIRCRAFT_DIR`), which exist (`KNOWN_AIRCRAFT`, `check_aircraft`), the trim
+point type (`TrimPoint`), and the derived linear model file `aircraft/NAME/linear_model.json`
+(`LinearModel`, `load_linear_model`, `write_linear_model`), which is checked against the sha256 of the XML
+it was derived from. Slots: `x = [v, alpha, q, theta, beta, p, r, phi]`, `u = [elevator_deg, thrust_n,
+aileron_deg, rudder_deg]`, `y = [q, v, p, r]` (`cosim.slots`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cosim import slots
+from cosim.errors import SettingError, SimulationError
+
+ROOT_DIR = Path(__file__).resolve().parents[1]
+"""The checkout: JSBSim's root directory (it finds `aircraft/NAME/NAME.xml` below it)."""
+AIRCRAFT_DIR = ROOT_DIR / "aircraft"
+KNOWN_AIRCRAFT: tuple[str, ...] = tuple(
+    sorted(d.name for d in AIRCRAFT_DIR.iterdir() if (d / f"{d.name}.xml").is_file())
+)
+
+
+def check_aircraft(name: str) -> str:
+    """`name` if `aircraft/NAME/NAME.xml` exists, else a `SettingError` on 'aircraft' listing the known ones."""
+    if name not in KNOWN_AIRCRAFT:
+        raise SettingError("aircraft", f"must be one of {', '.join(KNOWN_AIRCRAFT)}; got {name!r}")
+    return name
+
+
+@dataclass(frozen=True)
+class TrimPoint:
+    """A trimmed steady level flight. `u_si` = absolute `[elevator_rad, thrust_n, aileron_rad, rudder_rad]`;
+    `residuals` = body accelerations left by the trim, SI, keyed udot_mps2 ... rdot_rps2."""
+
+    airspeed_mps: float
+    altitude_m: float
+    alpha_rad: float
+    theta_rad: float
+    u_si: np.ndarray
+    residuals: dict[str, float]
+
+    def to_dict(self) -> dict:
+        """JSON-ready: the fields, `u_si` as a list."""
+        return {"airspeed_mps": self.airspeed_mps, "altitude_m": self.altitude_m, "alpha_rad": self.alpha_rad,
+                "theta_rad": self.theta_rad, "u_si": self.u_si.tolist(), "residuals": dict(self.residuals)}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> TrimPoint:
+        return cls(airspeed_mps=data["airspeed_mps"], altitude_m=data["altitude_m"], alpha_rad=data["alpha_rad"],
+                   theta_rad=data["theta_rad"], u_si=np.array(data["u_si"], dtype=float),
+                   residuals=dict(data["residuals"]))
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """The stand-in's linear model at trim. `A_full` 8x8 (gravity included), `A_paper_form` = A_full minus the
+    paper's gravity terms (comparable with `paper_data.A`), `B` 8x4 per paper input unit, `C` 4x8, `trim`."""
+
+    A_full: np.ndarray
+    A_paper_form: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    trim: TrimPoint
+
+
+def model_path(aircraft: str = "osprey") -> Path:
+    return AIRCRAFT_DIR / aircraft / "linear_model.json"
+
+
+def xml_sha256(aircraft: str = "osprey") -> str:
+    """sha256 over the aircraft's XML files (sorted by name), which the linear model is derived from."""
+    digest = hashlib.sha256()
+    for path in sorted((AIRCRAFT_DIR / aircraft).glob("*.xml")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def write_linear_model(model: LinearModel, aircraft: str = "osprey") -> Path:
+    """Write the model file with the sha256 of the XML it came from."""
+    from cosim.jsonio import write_json
+
+    data = {
+        "aircraft": aircraft,
+        "states": slots.STATE_NAMES, "inputs": slots.INPUT_NAMES, "outputs": slots.OUTPUT_SYMBOLS,
+        "A_full": model.A_full, "A_paper_form": model.A_paper_form, "B": model.B, "C": model.C,
+        "trim": model.trim.to_dict(),
+        "xml_sha256": xml_sha256(aircraft),
+    }
+    path = model_path(aircraft)
+    write_json(path, data, indent=1)
+    return path
+
+
+def load_linear_model(aircraft: str = "osprey") -> LinearModel:
+    """The checked-in linear model; SimulationError if the aircraft XML changed since it was derived."""
+    data = json.loads(model_path(aircraft).read_text())
+    if data["xml_sha256"] != xml_sha256(aircraft):
+        raise SimulationError(f"{model_path(aircraft).name} of {aircraft} is stale: re-run scripts/fit_aircraft.py")
+    return LinearModel(A_full=np.array(data["A_full"]), A_paper_form=np.array(data["A_paper_form"]),
+                       B=np.array(data["B"]), C=np.array(data["C"]), trim=TrimPoint.from_dict(data["trim"]))

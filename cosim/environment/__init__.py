@@ -1,0 +1,1 @@
+"""What the air and the sensors do to a flight: the 1-cos gust, turbulence levels and sensor noise."""

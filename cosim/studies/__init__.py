@@ -1,0 +1,1 @@
+"""Studies of many flights: the paper's Monte Carlo tables (`paper_tables`)."""
