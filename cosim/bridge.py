@@ -112,7 +112,8 @@ class Loop:
         except KeyboardInterrupt:
             status, message = "interrupted", f"interrupted at t = {done * self.control_dt_s:.3f} s"
         outcome = Outcome(status=status, message=message, ticks_done=done,
-                          gain_changes=tuple(self.gains.changes))
+                          gain_changes=tuple(self.gains.changes),
+                          refused_unrecorded=self.gains.refused_unrecorded)
         for obs in self.observers:
             obs.on_end(outcome)
         return outcome

@@ -21,7 +21,7 @@ from cosim.bridge import Loop
 from cosim.config import FlightConfig
 from cosim.environment.gust import GustTracker
 from cosim.environment.noise import SensorNoise
-from cosim.gains import ControllerGains
+from cosim.gains import ControllerGains, gain_ranges, nominal_input_gain
 from cosim.observer import Observer, Outcome
 from cosim.plants.base import Plant
 from cosim.plants.paper import PaperPlant
@@ -62,7 +62,8 @@ def build_loop(config: FlightConfig, observers: Sequence[Observer]) -> tuple[Loo
                                 adaptive=config.adaptive)
     state = controller.initial_state(plant.outputs(), config.gains)
     recorder = Recorder()
-    loop = Loop(plant=plant, controller=controller, state=state, gains=ControllerGains(config.gains),
+    ranges = gain_ranges(config.control_dt_s, nominal_input_gain(paper_data.C @ model.B))
+    loop = Loop(plant=plant, controller=controller, state=state, gains=ControllerGains(config.gains, ranges),
                 noise=SensorNoise(config.snr_array(), config.n_ticks, config.seed),
                 gust=GustTracker(config.gust, plant.dt_s),
                 control_dt_s=config.control_dt_s, ratio=config.ratio,

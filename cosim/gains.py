@@ -1,22 +1,108 @@
-"""The controller's gains as named, validated, ground-station-settable parameters.
+"""The controller's gains as named, ranged, ground-station-settable parameters, and the record of requests.
 
 Names: `K_1..K_4`, `BETA_1..BETA_4`, `LAMBDA_1..LAMBDA_4` (one per output channel `[q, v, p, r]`) and
 `GAMMA` (the adaptation gain). Under self-tuning, `K_i` and `BETA_i` set the constant parts `k_ci`, `beta_ci`
-of Eqs. (37)-(38). A request is validated at once (finite and strictly positive) and applied by the loop
-between two controller ticks; every request, accepted or not, is recorded as a `GainChange`.
+of Eqs. (37)-(38). A request is checked at once against the gain's range (`gain_ranges`) and applied by
+the loop between two controller ticks.
+
+Ranges, at the running controller period `dt` (s), with `sigma = sigma_max(C B)` of the nominal model
+(2.43, the elevator-to-q gain per degree; it bounds the spectral radius of `dt C B D K` for every
+diagonal `K` in the box). "Measured" edges come from `scripts/gain_ranges.py`: the paper's plant, no
+noise, the paper's gust, one family changed at a time on all four channels, the others at the paper's
+values; a value is inside when the flight completes with tracking inside the envelope of
+`cosim.analysis.metrics`. Run at 1 kHz and 500 Hz; every edge that moved with the rate moved as 1/dt
+(or dt), so it is stored as that product, the smaller of the two (README table):
+
+| gain   | lower                                            | upper                                         |
+|--------|--------------------------------------------------|-----------------------------------------------|
+| K      | `K_MIN_OVER_DT * dt`: below it the chatter of    | `LOOP_GAIN_LIMIT / (sigma dt)`: the measured  |
+|        | beta Sgn(e), ~beta dt / K, leaves the envelope   | discrete-time stability limit of K sigma dt   |
+| BETA   | `BETA_MIN`: below it the sign term no longer     | `BETA_STEP_MAX / dt`: Pi steps by beta dt a   |
+|        | covers the disturbances (rate-independent)       | tick; its chatter leaves the envelope         |
+| LAMBDA | `LAMBDA_MIN`: the search's floor, no edge found  | `LAMBDA_STEP_MAX / dt`: the PI loop's integral|
+|        | above it                                         | pole reaches the unit circle at Lambda dt = 1 |
+|        |                                                  | (Jury); tracking leaves the envelope before   |
+| GAMMA  | the smallest normal float32: Gamma -> 0 is the   | `GAMMA_STEP_MAX / dt`: above it the adaptation|
+|        | robust law, flown in Table 3                     | bursts (q error 0.4 rad/s at 200, 1 kHz)      |
+
+The bounds travel as float32 (`PARAM_VALUE`), so each is rounded inwards to a float32: a ground station
+that sets the bound it was shown gets it. Only requests are checked: the starting gains are the
+configuration's, whatever the rate (the paper's K = 300 is above K's bound below 304 Hz).
+
+Records: every request becomes a `GainChange` (tick, name, asked, before, after, outcome, sender). All
+accepted ones are kept (each is a change of the flight); refused ones are kept up to `MAX_REFUSED_RECORDS`
+and counted after that (`refused_unrecorded`).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
 from controller import RiseGains
 from cosim.observer import GainChange
 
+LOOP_GAIN_LIMIT = 2.4
+"""The largest K sigma dt measured stable on the paper's plant: 2.4 at 300 Hz (2.5 diverges), 2.41 at 1 kHz
+(K = 992), 2.43 at 500 Hz."""
+K_MIN_OVER_DT = 33_200.0
+"""K's lower edge divided by dt (1/s): 26.3 at 1 kHz (26 300), 66.3 at 500 Hz (33 200)."""
+BETA_MIN = 5.0
+"""Measured: 4.96 at 1 kHz, 4.99 at 500 Hz."""
+BETA_STEP_MAX = 0.75
+"""beta dt at the upper edge (input units per tick): 0.770 at 1 kHz, 0.755 at 500 Hz."""
+LAMBDA_MIN = 1.01e-3
+LAMBDA_STEP_MAX = 0.85
+"""Lambda dt at the upper edge: 0.943 at 1 kHz, 0.854 at 500 Hz (Jury's limit for a pure integrator: 1)."""
+GAMMA_MIN = float(np.finfo(np.float32).tiny)
+GAMMA_STEP_MAX = 0.176
+"""Gamma dt at the upper edge: 0.176 at 1 kHz (Gamma = 176), 0.182 at 500 Hz."""
+MAX_REFUSED_RECORDS = 20
+
 _VECTOR_FIELDS = {"K": "K", "BETA": "beta", "LAMBDA": "Lambda"}
+
+
+@dataclasses.dataclass(frozen=True)
+class GainRange:
+    """`lo <= value <= hi`, both float32 numbers."""
+
+    lo: float
+    hi: float
+
+    def __contains__(self, value: float) -> bool:
+        return self.lo <= value <= self.hi  # False for NaN
+
+
+def _float32_inwards(lo: float, hi: float) -> GainRange:
+    lo32, hi32 = np.float32(lo), np.float32(hi)
+    if lo32 < lo:
+        lo32 = np.nextafter(lo32, np.float32(np.inf))
+    if hi32 > hi:
+        hi32 = np.nextafter(hi32, np.float32(0.0))
+    return GainRange(float(lo32), float(hi32))
+
+
+def nominal_input_gain(input_gain: np.ndarray | None = None) -> float:
+    """`sigma_max(C B)` of the nominal model (the stand-in's linearisation unless `input_gain` = C B is given)."""
+    if input_gain is None:
+        from cosim import paper_data
+        from cosim.aircraft import load_linear_model
+
+        input_gain = paper_data.C @ load_linear_model("osprey").B
+    return float(np.linalg.norm(input_gain, 2))
+
+
+def gain_ranges(control_dt_s: float, sigma: float) -> dict[str, GainRange]:
+    """The range of every gain name at controller period `control_dt_s` (s) and nominal `sigma_max(C B)`."""
+    family = {
+        "K": _float32_inwards(K_MIN_OVER_DT * control_dt_s, LOOP_GAIN_LIMIT / (sigma * control_dt_s)),
+        "BETA": _float32_inwards(BETA_MIN, BETA_STEP_MAX / control_dt_s),
+        "LAMBDA": _float32_inwards(LAMBDA_MIN, LAMBDA_STEP_MAX / control_dt_s),
+    }
+    ranges = {f"{prefix}_{i}": family[prefix] for prefix in _VECTOR_FIELDS for i in range(1, 5)}
+    ranges["GAMMA"] = _float32_inwards(GAMMA_MIN, GAMMA_STEP_MAX / control_dt_s)
+    return ranges
 
 
 def _split(name: str) -> tuple[str, int | None]:
@@ -29,12 +115,16 @@ def _split(name: str) -> tuple[str, int | None]:
 
 
 class ControllerGains:
-    """A `GainTable` over a `RiseGains`: `request` queues, `apply` hands the loop the gains for the next tick."""
+    """A `GainTable` over a `RiseGains`: `request` checks and queues, `apply` hands the loop the gains for the
+    next tick and records the requests."""
 
-    def __init__(self, gains: RiseGains):
+    def __init__(self, gains: RiseGains, ranges: dict[str, GainRange]):
         self._gains = gains
+        self._ranges = ranges
         self._pending: list[GainChange] = []
         self.changes: list[GainChange] = []
+        self.refused_unrecorded = 0
+        self._refused_kept = 0
 
     def names(self) -> list[str]:
         return [f"{p}_{i}" for p in _VECTOR_FIELDS for i in range(1, 5)] + ["GAMMA"]
@@ -44,22 +134,34 @@ class ControllerGains:
         value = getattr(self._gains, field)
         return float(value if index is None else value[index])
 
-    def request(self, name: str, value: float) -> float:
-        """Queue `name = value`; returns the value that will be in effect (the old one if refused)."""
-        old = self.get(name)
-        accepted = math.isfinite(value) and value > 0.0
-        new = float(value) if accepted else old
-        self._pending.append(GainChange(k=-1, name=name, old=old, new=new, accepted=accepted))
-        self._gains = self._with(self._gains, name, new)
-        return new
+    def range(self, name: str) -> GainRange:
+        return self._ranges[name]
+
+    def request(self, name: str, value: float, sender: str = "") -> float:
+        """Queue `name = value` from `sender`; returns the value that will be in effect (the old one if refused)."""
+        before = self.get(name)
+        value = float(value)
+        accepted = value in self._ranges[name]
+        after = value if accepted else before
+        self._pending.append(GainChange(k=-1, name=name, asked=value, before=before, after=after,
+                                        outcome="accepted" if accepted else "refused", sender=sender))
+        if accepted:
+            self._gains = self._with(self._gains, name, after)
+        return after
 
     @property
     def pending(self) -> bool:
         return bool(self._pending)
 
     def apply(self, k: int) -> RiseGains:
-        """Record the queued requests as changes before tick `k` and return the gains now in force."""
-        self.changes.extend(dataclasses.replace(change, k=k) for change in self._pending)
+        """Record the queued requests as made before tick `k` and return the gains now in force."""
+        for change in self._pending:
+            if change.outcome == "refused":
+                if self._refused_kept == MAX_REFUSED_RECORDS:
+                    self.refused_unrecorded += 1
+                    continue
+                self._refused_kept += 1
+            self.changes.append(dataclasses.replace(change, k=k))
         self._pending.clear()
         return self._gains
 

@@ -67,15 +67,26 @@ class Tick:
     throttle_frac: float = 0.0
 
 
+GainOutcome = Literal["accepted", "refused"]
+
+
 @dataclass(frozen=True)
 class GainChange:
-    """A gain changed between ticks `k` and `k + 1`; `accepted` is False when validation refused it."""
+    """A request for gain `name` applied before tick `k`: the value `asked`, the gain `before` and `after`
+    (equal when refused), the `outcome`, and the `sender` (the ground station, as the link names it)."""
 
     k: int
     name: str
-    old: float
-    new: float
-    accepted: bool
+    asked: float
+    before: float
+    after: float
+    outcome: GainOutcome
+    sender: str
+
+
+class GainRangeLike(Protocol):
+    lo: float
+    hi: float
 
 
 class GainTable(Protocol):
@@ -85,7 +96,10 @@ class GainTable(Protocol):
 
     def get(self, name: str) -> float: ...
 
-    def request(self, name: str, value: float) -> float:
+    def range(self, name: str) -> GainRangeLike:
+        """The values a request may set (`lo <= value <= hi`)."""
+
+    def request(self, name: str, value: float, sender: str = "") -> float:
         """Queue a change for the next tick boundary; returns the value that will be in effect."""
 
 
@@ -112,12 +126,13 @@ Status = Literal["completed", "diverged", "interrupted"]
 
 @dataclass(frozen=True)
 class Outcome:
-    """How the run ended, and the gain changes made during it."""
+    """How the run ended, and the gain requests made during it (refused ones past the cap only counted)."""
 
     status: Status
     message: str
     ticks_done: int
     gain_changes: tuple[GainChange, ...] = ()
+    refused_unrecorded: int = 0
 
 
 class Observer(Protocol):

@@ -9,6 +9,10 @@
 - `gust_settling_s`: per output, the seconds from the gust's onset until |e| stays below `SETTLE_BOUNDS`
   for `SETTLE_HOLD_S` (None if it never does, or there was no gust); the paper's gust lasts 2H/V = 1.22 s.
   `gust_peak_error`: max |e| per output while the gust blows.
+- `envelope`: the tracking envelope (`envelope_mask`, `ENVELOPE_BOUNDS`): the first time |e| left it, and
+  whether the flight is `degraded`: it left the envelope at or after an accepted gain change.
+  `completed` only says the flight flew its whole duration; `degraded` says whether a change made from the
+  ground broke its tracking (exit codes: README, "Watching and talking to a flight").
 Errors use the true outputs, not the noisy measurements the controller sees.
 """
 
@@ -26,6 +30,48 @@ SETTLE_BOUNDS = np.array([5e-3, 5e-2, 5e-3, 5e-3])
 error of the paper's gains at 1 kHz for the rates, three times the 1.6e-2 floor that 20 dB velocity noise
 leaves on v."""
 SETTLE_HOLD_S = 2.0
+ENVELOPE_BOUNDS = SETTLE_BOUNDS
+"""The tracking envelope, |e| per output `[q rad/s, v m/s, p rad/s, r rad/s]`: the settling bounds."""
+ENVELOPE_START_S = 1.0
+"""Ticks before this are the initial transient (e(0) decays at the loop rate, K |CB| >= 20 /s) and not judged."""
+ENVELOPE_GUST_ALLOWANCE_S = 2.0
+"""Nor is the gust, from its onset to this long after its end: every output settles within 1.05 s of the
+onset of the paper's gust (README), which itself lasts 1.22 s."""
+
+
+def envelope_mask(recording: Recording) -> np.ndarray:
+    """True on the ticks where tracking is judged against `ENVELOPE_BOUNDS`: from `ENVELOPE_START_S` on,
+    outside the gust and its allowance."""
+    t_s = recording["t_s"]
+    judged = t_s >= ENVELOPE_START_S
+    gusty = np.flatnonzero(recording["gust_mps"])
+    if gusty.size:
+        judged &= (t_s < t_s[gusty[0]]) | (t_s > t_s[gusty[-1]] + ENVELOPE_GUST_ALLOWANCE_S)
+    return judged
+
+
+def _outside(recording: Recording) -> np.ndarray:
+    """True on the judged ticks where some |e_i| >= its envelope bound."""
+    return envelope_mask(recording) & np.any(np.abs(recording["e"]) >= ENVELOPE_BOUNDS, axis=1)
+
+
+def envelope_exits(recording: Recording, from_tick: int = 0) -> int:
+    """Judged ticks from `from_tick` on where tracking was outside the envelope."""
+    return int(np.count_nonzero(_outside(recording)[from_tick:]))
+
+
+def envelope_report(recording: Recording, control_dt_s: float) -> dict:
+    """`first_exit_s` (None if tracking never left the envelope), `first_accepted_change_s` (None without one),
+    `degraded` (it left the envelope at or after that change) and the `bounds`."""
+    exits = np.flatnonzero(_outside(recording))
+    accepted = [c.k for c in recording.outcome.gain_changes if c.outcome == "accepted"]
+    change_k = min(accepted) if accepted else None
+    return {
+        "bounds": _per(OUTPUT_NAMES, ENVELOPE_BOUNDS),
+        "first_exit_s": float(exits[0] * control_dt_s) if exits.size else None,
+        "first_accepted_change_s": None if change_k is None else change_k * control_dt_s,
+        "degraded": change_k is not None and bool(np.any(exits >= change_k)),
+    }
 
 
 def gust_peak_error(recording: Recording) -> np.ndarray | None:

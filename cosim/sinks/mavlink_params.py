@@ -1,13 +1,19 @@
-"""The controller's gains as MAVLink parameters (the parameter micro-service), without any I/O.
+"""The controller's gains and their ranges as MAVLink parameters (the parameter micro-service), without I/O.
 
-Parameter `i` is `gains.names()[i]` (`K_1..K_4`, `BETA_1..BETA_4`, `LAMBDA_1..LAMBDA_4`, `GAMMA`), every one
-`MAV_PARAM_TYPE_REAL32`. Values travel as float32: a `PARAM_SET` of 300.03 asks the loop for the float32
-nearest to it, and `PARAM_VALUE` reports the float64 in effect rounded to float32.
+Parameters, every one `MAV_PARAM_TYPE_REAL32`:
+- index `0 .. n-1`: the gains, `gains.names()` (`K_1..K_4`, `BETA_1..BETA_4`, `LAMBDA_1..LAMBDA_4`, `GAMMA`);
+- then, per gain in the same order, `<NAME>_MIN` and `<NAME>_MAX`: its range (`cosim.gains`), read-only.
+  PARAM_VALUE has no fields for a range, so the range travels as two parameters a ground station lists,
+  shows and can check before it asks.
 
-- `PARAM_REQUEST_LIST` -> every parameter, in index order.
+Values travel as float32: a `PARAM_SET` of 300.03 asks the loop for the float32 nearest to it, and
+`PARAM_VALUE` reports the float64 in effect rounded to float32 (the bounds are float32 numbers already).
+
+- `PARAM_REQUEST_LIST` -> every parameter, in index order (the sink paces them, see `mavlink_sink`).
 - `PARAM_REQUEST_READ` -> one parameter, by `param_index` when it is >= 0, else by `param_id`.
-- `PARAM_SET` -> `gains.request(name, value)`; the reply carries the value in effect, which is the old
-  one when the loop refused the request (not finite, not positive).
+- `PARAM_SET` of a gain -> `gains.request(name, value, sender)`; the reply carries the value in effect,
+  the old one when the request is refused (outside the range: NaN, inf, denormals, 0, negatives, huge).
+  `PARAM_SET` of a bound is refused (read-only): the reply carries the bound.
 An unknown name or index gets no reply, as the protocol allows: a ground station then times out on it.
 """
 
@@ -23,7 +29,7 @@ PARAM_ID_MAX_CHARS = 16
 
 @dataclass(frozen=True)
 class ParamEntry:
-    """One `PARAM_VALUE` to send: `name`, `value` (the gain in effect), `index` of `count`."""
+    """One `PARAM_VALUE` to send: `name`, `value` (the gain in effect, or a bound), `index` of `count`."""
 
     name: str
     value: float
@@ -31,12 +37,23 @@ class ParamEntry:
     count: int
 
 
+@dataclass(frozen=True)
+class SetResult:
+    """What a `PARAM_SET` did: the `entry` to send back, and whether the request was `refused`."""
+
+    entry: ParamEntry
+    refused: bool
+
+
 class GainParams:
     """Answers the parameter protocol from a `GainTable`; the names are fixed at construction."""
 
     def __init__(self, gains: GainTable):
         self._gains = gains
-        self._names = tuple(gains.names())
+        self._gain_names = tuple(gains.names())
+        bounds = [(f"{name}_{side}", name, side) for name in self._gain_names for side in ("MIN", "MAX")]
+        self._bounds = {param: (gain, side) for param, gain, side in bounds}
+        self._names = self._gain_names + tuple(param for param, _, _ in bounds)
         self._index = {name: i for i, name in enumerate(self._names)}
         too_long = [name for name in self._names if len(name) > PARAM_ID_MAX_CHARS]
         if too_long:
@@ -46,24 +63,33 @@ class GainParams:
     def count(self) -> int:
         return len(self._names)
 
-    def _entry(self, index: int, value: float | None = None) -> ParamEntry:
-        name = self._names[index]
-        return ParamEntry(name, self._gains.get(name) if value is None else value, index, len(self._names))
+    def _value(self, name: str) -> float:
+        if name in self._bounds:
+            gain, side = self._bounds[name]
+            limits = self._gains.range(gain)
+            return limits.lo if side == "MIN" else limits.hi
+        return self._gains.get(name)
 
-    def request_list(self) -> list[ParamEntry]:
-        """`PARAM_REQUEST_LIST`: every parameter with its current value."""
-        return [self._entry(i) for i in range(len(self._names))]
+    def entry(self, index: int, value: float | None = None) -> ParamEntry:
+        """Parameter `index` (0 <= index < count) with its current value, or `value` when given."""
+        name = self._names[index]
+        return ParamEntry(name, self._value(name) if value is None else value, index, len(self._names))
 
     def request_read(self, param_id: str, param_index: int) -> ParamEntry | None:
         """`PARAM_REQUEST_READ`: by index when `param_index >= 0`, else by name; None when unknown."""
         if param_index >= 0:
-            return self._entry(param_index) if param_index < len(self._names) else None
+            return self.entry(param_index) if param_index < len(self._names) else None
         index = self._index.get(param_id)
-        return None if index is None else self._entry(index)
+        return None if index is None else self.entry(index)
 
-    def set(self, param_id: str, value: float) -> ParamEntry | None:
-        """`PARAM_SET`: ask the loop for `value`; the entry holds the value in effect. None when unknown."""
+    def set(self, param_id: str, value: float, sender: str) -> SetResult | None:
+        """`PARAM_SET` from `sender`: ask the loop for `value` (gains only). None when the name is unknown."""
         index = self._index.get(param_id)
         if index is None:
             return None
-        return self._entry(index, self._gains.request(param_id, float(value)))
+        if param_id in self._bounds:
+            return SetResult(self.entry(index), refused=True)
+        value = float(value)
+        limits = self._gains.range(param_id)
+        in_effect = self._gains.request(param_id, value, sender)
+        return SetResult(self.entry(index, in_effect), refused=not limits.lo <= value <= limits.hi)

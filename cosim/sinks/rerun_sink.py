@@ -229,10 +229,12 @@ class RerunSink:
                 [rr.TimeColumn(layout.TIMELINE, duration=[(c.k + 1) * dt for c in changes])],
                 rr.TextLog.columns(
                     text=[
-                        f"gain {c.name}: {c.old:g} -> {c.new:g}" + ("" if c.accepted else " refused")
+                        f"gain {c.name}: {c.before:g} -> {c.after:g}" +
+                        ("" if c.outcome == "accepted" else f" (asked {c.asked:g}: refused)")
                         for c in changes
                     ],
-                    level=[rr.TextLogLevel.INFO if c.accepted else rr.TextLogLevel.WARN for c in changes],
+                    level=[rr.TextLogLevel.INFO if c.outcome == "accepted" else rr.TextLogLevel.WARN
+                           for c in changes],
                 ),
             )
         rec.set_time(layout.TIMELINE, duration=outcome.ticks_done * dt)
