@@ -1,6 +1,7 @@
 """The aircraft configs under `aircraft/` and what is derived from them, without JSBSim.
 
-Owns: where the configs live (`AIRCRAFT_DIR`), which exist (`KNOWN_AIRCRAFT`, `check_aircraft`), the trim
+Owns: where the configs live (`AIRCRAFT_DIR`), which exist (`KNOWN_AIRCRAFT`, `check_aircraft`), the start
+point of the initial-conditions file (`RESET_NAME`, `start_point`: home for both plants), the trim
 point type (`TrimPoint`), and the derived linear model file `aircraft/NAME/linear_model.json`
 (`LinearModel`, `load_linear_model`, `write_linear_model`), which is checked against the sha256 of the XML
 it was derived from. Slots: `x = [v, alpha, q, theta, beta, p, r, phi]`, `u = [elevator_deg, thrust_n,
@@ -11,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +27,23 @@ AIRCRAFT_DIR = ROOT_DIR / "aircraft"
 KNOWN_AIRCRAFT: tuple[str, ...] = tuple(
     sorted(d.name for d in AIRCRAFT_DIR.iterdir() if (d / f"{d.name}.xml").is_file())
 )
+RESET_NAME = "reset00"
+"""The initial-conditions file every flight starts from, `aircraft/NAME/reset00.xml`."""
+
+
+def start_point(aircraft: str) -> tuple[float, float]:
+    """`(lat_deg, lon_deg)` of the start in `aircraft/NAME/reset00.xml`: geodetic latitude, longitude.
+
+    Home is the ground point below it (the ground is flat at sea level for both plants). The file must
+    give both in DEG and mark the latitude `type="geodetic"`, which is how JSBSim then reads it."""
+    path = AIRCRAFT_DIR / check_aircraft(aircraft) / f"{RESET_NAME}.xml"
+    root = ET.parse(path).getroot()
+    lat, lon = root.find("latitude"), root.find("longitude")
+    if lat is None or lon is None or lat.get("unit") != "DEG" or lon.get("unit") != "DEG":
+        raise SimulationError(f"{path}: needs <latitude unit=\"DEG\"> and <longitude unit=\"DEG\">")
+    if lat.get("type") != "geodetic":
+        raise SimulationError(f"{path}: <latitude> needs type=\"geodetic\" (JSBSim reads it as geocentric otherwise)")
+    return float(lat.text), float(lon.text)
 
 
 def check_aircraft(name: str) -> str:

@@ -16,7 +16,7 @@ import numpy as np
 
 from controller import RiseController, paper_reference_model, sdu_decompose
 from cosim import paper_data
-from cosim.aircraft import LinearModel, load_linear_model
+from cosim.aircraft import LinearModel, load_linear_model, start_point
 from cosim.bridge import Loop
 from cosim.config import FlightConfig
 from cosim.environment.gust import GustTracker
@@ -40,7 +40,8 @@ def build_plant(config: FlightConfig, model: LinearModel) -> Plant:
     """The plant `config.plant` names, trimmed (JSBSim) or at its initial perturbation (paper, whose B_lon
     and trim come from the stand-in's linear `model`)."""
     if config.plant == "paper":
-        return PaperPlant(model.B[:4, :2], dt_s=config.fdm_dt_s, x0=np.array(config.x0),
+        return PaperPlant(model.B[:4, :2], dt_s=config.fdm_dt_s, home_deg=start_point(config.aircraft),
+                          x0=np.array(config.x0),
                           trim_alpha_rad=model.trim.alpha_rad, trim_theta_rad=model.trim.theta_rad)
     from cosim.plants.jsbsim_plant import JSBSimPlant
 

@@ -76,9 +76,9 @@ class GainRange:
 
 def _float32_inwards(lo: float, hi: float) -> GainRange:
     lo32, hi32 = np.float32(lo), np.float32(hi)
-    if lo32 < lo:
+    if float(lo32) < lo:  # compared in float64 (NumPy 2 would compare a float32 with a float in float32)
         lo32 = np.nextafter(lo32, np.float32(np.inf))
-    if hi32 > hi:
+    if float(hi32) > hi:
         hi32 = np.nextafter(hi32, np.float32(0.0))
     return GainRange(float(lo32), float(hi32))
 

@@ -16,7 +16,7 @@ def test_rk4_plant_matches_an_adaptive_solver_with_gravity_and_gust():
     x0 = np.array([0.5, 0.02, 0.05, 0.1, 0.02, 0.05, 0.05, 0.3])
     u = np.array([1.0, 2.0, -0.5, 0.8])  # deg, N, deg, deg
     w_down = 3.0  # a steady downdraft, m/s
-    plant = PaperPlant(B_lon, dt_s=1e-3, x0=x0)
+    plant = PaperPlant(B_lon, dt_s=1e-3, home_deg=(29.6, -95.2), x0=x0)
     plant.set_input(u)
     plant.set_wind_ned_mps(np.array([0.0, 0.0, w_down]))
     for _ in range(2000):

@@ -24,6 +24,7 @@ class Plant(Protocol):
     home_lat_deg: float
     home_lon_deg: float
     home_alt_m: float
+    """Home: the ground point below the start (deg, deg, m above sea level)."""
 
     def set_input(self, u_paper: np.ndarray) -> None: ...
 

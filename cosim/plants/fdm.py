@@ -17,7 +17,7 @@ from typing import NamedTuple
 import jsbsim
 import numpy as np
 
-from cosim.aircraft import ROOT_DIR, TrimPoint, check_aircraft
+from cosim.aircraft import RESET_NAME, ROOT_DIR, TrimPoint, check_aircraft
 from cosim.environment.turbulence import TURBULENCE_LEVELS
 from cosim.errors import SettingError, SimulationError
 
@@ -129,7 +129,7 @@ class JSBSimFDM:
         self._sampled = [self._nodes[name] for name in _SAMPLED]
         self._cmd_nodes = [self._nodes[name] for name in _CONTROL_CMDS]
         self._wind_nodes = [manager.get_node(f"atmosphere/wind-{axis}-fps", True) for axis in ("north", "east", "down")]
-        self._fdm.load_ic("reset00", True)
+        self._fdm.load_ic(RESET_NAME, True)
         self._fdm.run_ic()
 
     @property
@@ -225,6 +225,10 @@ class JSBSimFDM:
         fdm["atmosphere/turb-type"] = TURB_TYPE_MILSPEC
         fdm["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = spec.wind_at_20ft_mps / M_PER_FT
         fdm["atmosphere/turbulence/milspec/severity"] = spec.severity_index
+
+    def ground_elevation_m(self) -> float:
+        """Height of the terrain below the aircraft above sea level (m)."""
+        return self._fdm["position/terrain-elevation-asl-ft"] * M_PER_FT
 
     def step(self) -> None:
         """Advance one FDM step of `dt_s`."""

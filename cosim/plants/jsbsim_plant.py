@@ -29,7 +29,8 @@ class JSBSimPlant:
         self.u_min = si_to_paper(self.fdm.U_MIN_SI - self.trim.u_si)
         self.u_max = si_to_paper(self.fdm.U_MAX_SI - self.trim.u_si)
         self._sample = s = self.fdm.sample_si()
-        self.home_lat_deg, self.home_lon_deg, self.home_alt_m = s.lat_deg, s.lon_deg, s.altitude_m
+        # home: the ground point below the start
+        self.home_lat_deg, self.home_lon_deg, self.home_alt_m = s.lat_deg, s.lon_deg, self.fdm.ground_elevation_m()
         self._thrust_max_n = float(self.fdm.U_MAX_SI[1])
 
     def set_input(self, u_paper: np.ndarray) -> None:

@@ -30,17 +30,12 @@ from cosim import paper_data
 from cosim.geodesy import geodetic_from_ned
 from cosim.observer import Tick
 
-HOME_LAT_DEG = 29.6516
-HOME_LON_DEG = -82.3248
-"""Home of the paper plant's telemetry: Gainesville, FL, where the Osprey data (MacKunis et al.) were taken."""
-
-
 class PaperPlant:
     """The paper's linear plant. `B_lon` (4x2, per deg elevator and per N thrust) comes from the stand-in."""
 
     name = "paper"
 
-    def __init__(self, B_lon: np.ndarray, dt_s: float, x0: np.ndarray | None = None,
+    def __init__(self, B_lon: np.ndarray, dt_s: float, home_deg: tuple[float, float], x0: np.ndarray | None = None,
                  trim_alpha_rad: float = 0.0, trim_theta_rad: float = 0.0):
         self.dt_s = dt_s
         self.A = paper_data.A
@@ -51,7 +46,8 @@ class PaperPlant:
         self._trim_airspeed_mps = paper_data.V0_MPS
         self.trim_alpha_rad = trim_alpha_rad
         self.trim_theta_rad = trim_theta_rad
-        self.home_lat_deg, self.home_lon_deg, self.home_alt_m = HOME_LAT_DEG, HOME_LON_DEG, paper_data.ALTITUDE_M
+        self.home_lat_deg, self.home_lon_deg = home_deg
+        self.home_alt_m = 0.0  # home is the ground below the start: flat, at sea level
         self._bu = np.zeros(8)
         self._wind_ned_mps = np.zeros(3)
         self._gust = np.zeros(8)
