@@ -127,7 +127,9 @@ def summarize(recording: Recording, config: FlightConfig, wall_s: float) -> dict
         "settle_bounds": _per(OUTPUT_NAMES, SETTLE_BOUNDS),
         "wall_s": wall_s,
         "realtime_factor": sim_s / wall_s if wall_s > 0 else None,
+        "envelope": envelope_report(recording, config.control_dt_s),
         "gain_changes": [vars(c) for c in outcome.gain_changes],
+        "refused_gain_changes_unrecorded": outcome.refused_unrecorded,
     }
 
 
@@ -148,6 +150,18 @@ def format_summary(summary: dict) -> str:
     for name in INPUT_NAMES:
         lines.append(f"{name:<14}{summary['control_effort_rms'][name]:>10.3f}"
                      f"{summary['saturation_pct'][name]:>10.2f}%")
+    envelope = summary["envelope"]
+    if envelope["degraded"]:
+        lines.append(f"DEGRADED: tracking left the envelope at t = {envelope['first_exit_s']:.2f} s, after the "
+                     f"gain change accepted at t = {envelope['first_accepted_change_s']:.2f} s")
+    changes = summary["gain_changes"]
+    if changes or summary["refused_gain_changes_unrecorded"]:
+        accepted = sum(c["outcome"] == "accepted" for c in changes)
+        lines.append(f"gain requests: {accepted} accepted, {len(changes) - accepted + summary['refused_gain_changes_unrecorded']}"
+                     f" refused")
+    if "mavlink" in summary:
+        link = summary["mavlink"]
+        lines.append("mavlink: " + ", ".join(f"{k} {v}" for k, v in link.items()))
     lo, hi = summary["steady_window_s"]
     rtf = summary["realtime_factor"]
     lines.append(f"steady-state window {lo:g}-{hi:g} s; gust peak {summary['gust_peak_mps']:.2f} m/s; "

@@ -21,7 +21,7 @@ from cosim.environment.gust import DIRECTIONS_NED, GUST_START_S, CosineGust
 from cosim.environment.turbulence import TURBULENCE_LEVELS
 from cosim.errors import UsageError
 from cosim.jsonio import write_json
-from cosim.sinks.mavlink_sink import DEFAULT_URL as DEFAULT_MAVLINK_URL
+from cosim.sinks.mavlink_device import DEFAULT_URL as DEFAULT_MAVLINK_URL
 from cosim.slots import OUTPUT_SYMBOLS
 
 
@@ -49,6 +49,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--speed", type=float, default=None, help="1 real time, 0 as fast as possible")
     p.add_argument("--rerun", default=None, help="spawn|connect[=URL]|save=PATH|off")
     p.add_argument("--mavlink", default=DEFAULT_MAVLINK_URL, help="pymavlink device string, or off")
+    p.add_argument("--mavlink-key", type=Path, default=None, metavar="FILE",
+                   help="MAVLink 2 signing: FILE holds the passphrase (as MAVProxy's 'signing setup')")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the summary as JSON")
     p.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write PNGs of the traces")
 
@@ -84,14 +86,18 @@ def config_from_args(args) -> cfg.FlightConfig:
 
 def build_observers(args, config):
     """The rerun and MAVLink observers the options ask for, and the pacing they imply."""
+    from cosim.sinks.mavlink_signing import load_key
     from cosim.sinks.mavlink_sink import MavlinkSink, parse_mavlink_url
     from cosim.sinks.rerun_sink import RerunSink, default_rerun_target, parse_rerun_target
 
     target = parse_rerun_target(args.rerun) if args.rerun else default_rerun_target(os.environ)
-    url = parse_mavlink_url(args.mavlink)
+    url = parse_mavlink_url(args.mavlink)  # checked here, before anything flies
+    if args.mavlink_key is not None and url is None:
+        raise UsageError("--mavlink-key needs a --mavlink link")
+    key = None if args.mavlink_key is None else load_key(args.mavlink_key)
     observers = [] if target.kind == "off" else [RerunSink(target)]
     if url is not None:
-        observers.append(MavlinkSink(url))
+        observers.append(MavlinkSink(url, key=key))
     live = target.kind in ("spawn", "connect") or url is not None
     speed = (1.0 if live else 0.0) if args.speed is None else args.speed
     return observers, dataclasses.replace(config, speed=speed)
@@ -100,6 +106,7 @@ def build_observers(args, config):
 def run(args) -> int:
     from cosim.flight import fly
     from cosim.analysis.metrics import format_summary, summarize
+    from cosim.sinks.mavlink_sink import MavlinkSink
 
     config = config_from_args(args)
     if args.plots is not None and args.plots.exists() and not args.plots.is_dir():
@@ -114,6 +121,9 @@ def run(args) -> int:
     else:
         result = fly(config, observers)
     summary = summarize(result.recording, config, result.wall_s)
+    for sink in observers:
+        if isinstance(sink, MavlinkSink):
+            summary["mavlink"] = sink.link_summary()
     summary["settings"] = settings_of(config)
     print(format_summary(summary))
     if args.json:
@@ -127,6 +137,9 @@ def run(args) -> int:
     if result.outcome.status != "completed":
         print(f"cosim fly: {result.outcome.message}; the data up to then were kept", file=sys.stderr)
         return 1
+    if summary["envelope"]["degraded"]:  # exit 0 means completed, not fine: README
+        print("cosim fly: completed, but degraded: tracking left the envelope after an accepted gain change",
+              file=sys.stderr)
     return 0
 
 

@@ -73,8 +73,25 @@ class Device:
         return self.scheme in LISTENING
 
     @property
+    def waits(self) -> bool:
+        """True when the ground station is whoever speaks first (listening links and udpbcast)."""
+        return self.listening or self.scheme == "udpbcast"
+
+    @property
     def datagrams(self) -> bool:
         return self.scheme in DATAGRAM
+
+    @property
+    def peer_name(self) -> str:
+        """The named peer as the transport names senders."""
+        return sender_name(self.path if self.path is not None else self.address)
+
+
+def sender_name(address) -> str:
+    """`"IP:PORT"` for an `(ip, port)` socket address, `"unix:PATH"` for a Unix socket path."""
+    if isinstance(address, tuple):
+        return f"{address[0]}:{address[1]}"
+    return f"unix:{address}"
 
 
 def _refuse(text: str, why: str) -> UsageError:

@@ -1,67 +1,81 @@
-"""MAVLink 2 telemetry of the simulated aircraft to a ground station, and its gains as MAVLink parameters.
+"""MAVLink 2 telemetry of the simulated aircraft to one trusted ground station, its gains as parameters.
 
 The sink is an `Observer`. Every stream is scheduled on the simulation clock by integer ticks: a stream
 of rate `f` goes out on ticks `k` with `k % n == 0`, `n = max(1, round(1 / (f * control_dt_s)))`, so its
 rate is `1 / (n * control_dt_s)` of sim time (exactly `f` when `control_dt_s` divides `1/f`), and it is
 real time when the loop is paced to real time.
 
-| message             | rate  | content                                                                   |
-|---------------------|-------|---------------------------------------------------------------------------|
-| HEARTBEAT           | 1 Hz  | MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_GENERIC, MAV_STATE_ACTIVE, armed+auto  |
-| SYS_STATUS          | 1 Hz  | gyro, accel, GPS, attitude control present/enabled/healthy; no battery    |
-| ATTITUDE            | 50 Hz | roll/pitch/yaw rad, body rates rad/s                                      |
-| GLOBAL_POSITION_INT | 10 Hz | JSBSim lat/lon 1e-7 deg, alt mm MSL, relative_alt mm above home, NED cm/s |
-| VFR_HUD             | 10 Hz | airspeed, groundspeed m/s, heading deg, throttle %, alt m MSL, climb m/s  |
-| NAMED_VALUE_FLOAT   | 10 Hz | tracking errors e = y - y_ref as E_Q, E_V, E_P, E_R (4 messages)          |
-| HIGHRES_IMU         | 50 Hz | accel_body_mps2, rates_body_rps, pressure_alt = altitude_m                |
+| message             | rate   | content                                                                   |
+|---------------------|--------|---------------------------------------------------------------------------|
+| HEARTBEAT           | 1 Hz   | MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_GENERIC, MAV_STATE_ACTIVE, armed+auto  |
+| SYS_STATUS          | 1 Hz   | `SENSORS` present, enabled, healthy; no geofence (present 0, health 1 =   |
+|                     |        | "no breach", so ground stations report none); battery unknown             |
+| HOME_POSITION       | 0.5 Hz | home: the ground point below the start (lat/lon 1e-7 deg, alt mm MSL),    |
+|                     |        | local NED x = y = 0, z = -home altitude; also on request                  |
+| ATTITUDE            | 50 Hz  | roll/pitch/yaw rad, body rates rad/s                                      |
+| GLOBAL_POSITION_INT | 10 Hz  | lat/lon 1e-7 deg, alt mm MSL, relative_alt mm above home, NED cm/s        |
+| VFR_HUD             | 10 Hz  | airspeed, groundspeed m/s, heading deg, throttle %, alt m MSL, climb m/s  |
+| NAMED_VALUE_FLOAT   | 10 Hz  | tracking errors e = y - y_ref as E_Q, E_V, E_P, E_R (4 messages)          |
+| HIGHRES_IMU         | 50 Hz  | accel_body_mps2, rates_body_rps, pressure_alt = altitude_m                |
+| STATUSTEXT          | at end | the link counters (`MavlinkStats`), in 50-character chunks of one id      |
 
-Links are pymavlink device strings (see `parse_mavlink_url`). With `udpout:`/`tcp:` the sink sends to the
-ground station's address; with `udpin:`/`tcpin:` it listens, and telemetry goes to whoever has sent to it
-(nothing goes out before a ground station speaks). A lost TCP peer is not reconnected.
+`SENSORS` says what the simulation has: gyros and airspeed (the measured outputs q, p, r and v),
+accelerometers and a pressure altitude (HIGHRES_IMU), and a rate controller (the law commands body
+rates and airspeed). No GPS (positions are the FDM's truth), no attitude or position control.
 
-Time fields: `time_boot_ms = round(t_s * 1000)`, `time_usec = round(t_s * 1e6)` (sim time since the start).
-Home is `RunInfo.home_lat_deg/home_lon_deg/home_alt_m`: `relative_alt` is `altitude_m - home_alt_m`.
-Integer fields are clamped to their wire range (a NaN goes out as 0), so a diverging run cannot make a
-packet fail to encode.
+The link is a checked device string (`cosim.sinks.mavlink_device`, which says what binds where).
 
-Incoming traffic is read without blocking on every tick, at most `MAX_READS_PER_TICK` reads and
-`MAX_MESSAGES_PER_TICK` messages (the rest are dropped and counted in `stats.dropped`):
-- PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET: see `cosim.sinks.mavlink_params`.
-- COMMAND_LONG / COMMAND_INT: the simulator supports no command; every one addressed to us is answered
-  with COMMAND_ACK `MAV_RESULT_UNSUPPORTED`, addressed to its sender (so SET_MESSAGE_INTERVAL,
-  REQUEST_MESSAGE, arming, mode changes are all refused).
+Trusted peer. Without a key, packets are taken only from one transport address: the peer the device
+string names (udpout, tcp, uds), or, on a link that waits (udpin, udp, tcpin, udpbcast), the sender of
+the first HEARTBEAT of type MAV_TYPE_GCS; telemetry then goes to it alone. Packets from any other
+sender are counted (`untrusted`) and dropped. With a key (`--mavlink-key`), the key is the trust: every
+packet must carry a valid signature (unsigned ones, and forged or replayed ones, are counted as
+`unsigned` and dropped), from any address; telemetry is signed and goes to the named peer or to the
+sender of the first signed GCS heartbeat.
+
+Incoming traffic is read without blocking on every tick: at most `MAX_READS_PER_TICK` reads and
+`MAX_MESSAGES_PER_TICK` trusted messages (the rest are counted in `over_budget`):
+- PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET: see `cosim.sinks.mavlink_params`; a list goes out
+  `PARAMS_PER_TICK` per tick, and a new request starts it again.
+- COMMAND_LONG / COMMAND_INT: `cosim.sinks.mavlink_commands` (a table of handlers; unknown commands
+  get MAV_RESULT_UNSUPPORTED). Served here: MAV_CMD_GET_HOME_POSITION, and MAV_CMD_REQUEST_MESSAGE for
+  HOME_POSITION and every streamed message (others UNSUPPORTED). The COMMAND_ACK goes to the sender.
 - FILE_TRANSFER_PROTOCOL (MAVFTP): there is no file system; every request gets a NAK with error
   `UnknownCommand`, so MAVProxy and QGC fall back to the parameter protocol at once.
 - MISSION_REQUEST_LIST: answered with MISSION_COUNT 0 (no mission, fence or rally points).
-- Anything else (HEARTBEAT, REQUEST_DATA_STREAM, SYSTEM_TIME, ...) is ignored; bytes that do not parse
-  are counted in `stats.bad_packets` and dropped. A UDP datagram is parsed on its own: bytes left over
-  from a garbled one never swallow the next.
+- Anything else is ignored. Bytes that do not parse are counted in `unparseable`; a UDP datagram is
+  parsed on its own, so bytes left over from a garbled one never swallow the next.
 
-MAVLink 2: the codec is `pymavlink.dialects.v20.common`, named explicitly, so what goes on the wire does
-not depend on the environment or on import order. Opening a link also sets `MAVLINK20=1` before
-`pymavlink.mavutil` is first imported, because mavutil picks its own (unused here) codec at import from
-that variable; the setting stays in this process's environment.
+Counters (`MavlinkStats`): `received` = `handled` + `untrusted` + `unsigned` + `over_budget`; `refused`
+counts the handled writes that were refused (a PARAM_SET outside its range or of a read-only bound, a
+command not ACCEPTED); `sent` the messages that left.
+
+Time fields: `time_boot_ms = round(t_s * 1000)`, `time_usec = round(t_s * 1e6)` (sim time since the start).
+Integer fields are clamped to their wire range (a NaN goes out as 0), so a diverging run cannot make a
+packet fail to encode. The codec is `pymavlink.dialects.v20.common`, MAVLink 2 always.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
-import os
-import re
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from cosim.errors import SimulationError, UsageError
+from cosim.errors import UsageError
 from cosim.observer import Outcome, RunInfo, Tick
+from cosim.sinks.mavlink_commands import Command, CommandTable
+from cosim.sinks.mavlink_device import DEFAULT_URL, parse_device
 from cosim.sinks.mavlink_params import GainParams, ParamEntry
+from cosim.sinks.mavlink_signing import make_codecs
+from cosim.sinks.mavlink_transport import open_transport
 from cosim.slots import OUTPUT_SYMBOLS
-
-DEFAULT_URL = "udpout:127.0.0.1:14550"
 
 STREAM_RATES_HZ = (
     ("HEARTBEAT", 1.0),
     ("SYS_STATUS", 1.0),
+    ("HOME_POSITION", 0.5),
     ("ATTITUDE", 50.0),
     ("GLOBAL_POSITION_INT", 10.0),
     ("VFR_HUD", 10.0),
@@ -75,33 +89,25 @@ ERROR_NAMES = tuple(f"E_{symbol.upper()}" for symbol in OUTPUT_SYMBOLS)
 
 MAX_READS_PER_TICK = 8
 MAX_MESSAGES_PER_TICK = 32
-_READ_BYTES = 4096
-_DATAGRAM_SCHEMES = ("udpout", "udpin", "udpbcast")
-_URL_PATTERN = re.compile(r"^(udpout|udpin|udpbcast|tcp|tcpin):([^:\s]+):(\d{1,5})$")
+PARAMS_PER_TICK = 8
+SENSORS = (
+    mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    | mavlink2.MAV_SYS_STATUS_SENSOR_3D_ACCEL
+    | mavlink2.MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE
+    | mavlink2.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
+    | mavlink2.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
+)
 _FTP_OPCODE_NAK = 129
 _FTP_ERROR_UNKNOWN_COMMAND = 7
 _FTP_PAYLOAD_BYTES = 251
-_SENSORS = (
-    mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO
-    | mavlink2.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-    | mavlink2.MAV_SYS_STATUS_SENSOR_GPS
-    | mavlink2.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
-)
+_STATUSTEXT_CHARS = 50
 _IMU_FIELDS_ACCEL_GYRO_PRESSURE_ALT = 0b111111 | (1 << 11)
 
 
 def parse_mavlink_url(text: str) -> str | None:
-    """The `--mavlink URL|off` value: None for 'off', else the pymavlink device string `SCHEME:HOST:PORT`."""
-    value = text.strip()
-    if value == "off":
-        return None
-    match = _URL_PATTERN.match(value)
-    if match is None or not 1 <= int(match.group(3)) <= 65535:
-        raise UsageError(
-            f"--mavlink must be 'off' or udpout|udpin|udpbcast|tcp|tcpin:HOST:PORT "
-            f"(e.g. {DEFAULT_URL}), got {text!r}"
-        )
-    return value
+    """The `--mavlink URL|off` value: None for 'off', else the device string, checked (`parse_device`)."""
+    device = parse_device(text)
+    return None if device is None else device.text
 
 
 def period_ticks(rate_hz: float, control_dt_s: float) -> int:
@@ -125,89 +131,115 @@ _UINT32_MAX = 2**32 - 1
 
 @dataclass
 class MavlinkStats:
-    """Counters of one run: messages sent and received, unparseable packets, messages dropped by the cap."""
+    """Counters of one run (module docstring): `received = handled + untrusted + unsigned + over_budget`."""
 
-    sent: int = 0
     received: int = 0
-    bad_packets: int = 0
-    dropped: int = 0
+    unparseable: int = 0
+    untrusted: int = 0
+    unsigned: int = 0
+    over_budget: int = 0
+    handled: int = 0
+    refused: int = 0
+    sent: int = 0
 
-
-def _open_link(url: str, system_id: int, component_id: int):
-    """The pymavlink connection for `url` (transport only; this module encodes and parses itself)."""
-    os.environ["MAVLINK20"] = "1"
-    from pymavlink import mavutil
-
-    try:
-        return mavutil.mavlink_connection(
-            url, source_system=system_id, source_component=component_id, retries=0
-        )
-    except (OSError, ValueError) as exc:
-        raise SimulationError(f"cannot open MAVLink link {url}: {exc}") from exc
+    def text(self) -> str:
+        return ", ".join(f"{name} {value}" for name, value in dataclasses.asdict(self).items())
 
 
 class MavlinkSink:
-    """Observer that streams MAVLink 2 telemetry to `url` and serves the gains as parameters."""
+    """Observer that streams MAVLink 2 telemetry to `url` and serves the gains as parameters.
 
-    def __init__(self, url: str = DEFAULT_URL, system_id: int = 1, component_id: int = 1):
-        parsed = parse_mavlink_url(url)
-        if parsed is None:
+    `key` (32 bytes, `cosim.sinks.mavlink_signing.load_key`) turns signing on. `commands` is the table of
+    COMMAND_* handlers; register more on it before the flight. `peer` names the trusted ground station
+    once known, `stats` counts the link."""
+
+    def __init__(self, url: str = DEFAULT_URL, system_id: int = 1, component_id: int = 1,
+                 key: bytes | None = None):
+        device = parse_device(url)
+        if device is None:
             raise UsageError("MavlinkSink needs a link, not 'off'")
         if not (1 <= system_id <= 255 and 1 <= component_id <= 255):
             raise UsageError(f"MAVLink system and component ids are 1..255, got {system_id}, {component_id}")
-        self.url = parsed
+        if key is not None and len(key) != 32:
+            raise UsageError(f"a MAVLink signing key has 32 bytes, got {len(key)}")
+        self.device = device
+        self.url = device.text
         self.system_id = system_id
         self.component_id = component_id
+        self.key = key
         self.stats = MavlinkStats()
-        self._datagrams = parsed.split(":", 1)[0] in _DATAGRAM_SCHEMES
-        self._link = None
-        self._tx = None
-        self._rx = None
-        self._params: GainParams | None = None
-        self._streams: tuple = ()
-        self._home_alt_m = 0.0
-
-    # --- Observer -------------------------------------------------------------------------------
-
-    def on_start(self, run: RunInfo) -> None:
-        self.stats = MavlinkStats()
-        self._params = GainParams(run.gains)
-        self._home_alt_m = run.home_alt_m
-        senders = {
+        self.peer: str | None = None
+        self.commands = CommandTable()
+        self.commands.register(mavlink2.MAV_CMD_GET_HOME_POSITION, self._command_home)
+        self.commands.register(mavlink2.MAV_CMD_REQUEST_MESSAGE, self._command_request_message)
+        self._handlers = {
+            "PARAM_REQUEST_LIST": self._on_param_request_list,
+            "PARAM_REQUEST_READ": self._on_param_request_read,
+            "PARAM_SET": self._on_param_set,
+            "COMMAND_LONG": self._on_command,
+            "COMMAND_INT": self._on_command,
+            "FILE_TRANSFER_PROTOCOL": self._send_ftp_nak,
+            "MISSION_REQUEST_LIST": self._on_mission_request_list,
+        }
+        self._senders = {
             "HEARTBEAT": self._send_heartbeat,
             "SYS_STATUS": self._send_sys_status,
+            "HOME_POSITION": self._send_home_position,
             "ATTITUDE": self._send_attitude,
             "GLOBAL_POSITION_INT": self._send_global_position_int,
             "VFR_HUD": self._send_vfr_hud,
             "NAMED_VALUE_FLOAT": self._send_named_value_floats,
             "HIGHRES_IMU": self._send_highres_imu,
         }
+        self._by_id = {getattr(mavlink2, f"MAVLINK_MSG_ID_{name}"): send for name, send in self._senders.items()}
+        self._link = self._tx = self._rx = None
+        self._params: GainParams | None = None
+        self._param_next: int | None = None
+        self._streams: tuple = ()
+        self._run: RunInfo | None = None
+        self._tick = Tick()
+
+    # --- Observer -------------------------------------------------------------------------------
+
+    def on_start(self, run: RunInfo) -> None:
+        self.stats = MavlinkStats()
+        self._run = run
+        self._params = GainParams(run.gains)
+        self._param_next = None
         self._streams = tuple(
-            (period_ticks(rate_hz, run.control_dt_s), senders[name]) for name, rate_hz in STREAM_RATES_HZ
+            (period_ticks(rate_hz, run.control_dt_s), self._senders[name]) for name, rate_hz in STREAM_RATES_HZ
         )
-        self._link = _open_link(self.url, self.system_id, self.component_id)
-        self._tx = mavlink2.MAVLink(self._link, srcSystem=self.system_id, srcComponent=self.component_id)
-        self._rx = self._new_parser()
+        self._link = open_transport(self.device)
+        self.peer = None if self.device.waits else self.device.peer_name
+        self._tx, self._rx = make_codecs(self.system_id, self.component_id, self.key)
 
     def on_tick(self, tick: Tick) -> None:
+        self._tick = tick
         self._poll()
+        self._send_param_batch()
         for period, send in self._streams:
             if tick.k % period == 0:
                 send(tick)
 
+    def link_summary(self) -> dict:
+        """The counters, the trusted `peer` (None if no ground station was heard) and whether it was `signed`."""
+        return {**dataclasses.asdict(self.stats), "peer": self.peer, "signed": self.key is not None}
+
     def on_end(self, outcome: Outcome) -> None:
-        if self._link is not None:
-            self._link.close()
+        if self._link is None:
+            return
+        self._send_statustext(f"link: {self.stats.text()}")
+        self._link.close()
         self._link = self._tx = self._rx = None
 
     # --- telemetry ------------------------------------------------------------------------------
 
     def _send(self, message) -> None:
-        try:
-            self._tx.send(message)
-        except OSError:
-            return
-        self.stats.sent += 1
+        """Encode (and sign, with a key) `message` and send it to the link's destination."""
+        data = message.pack(self._tx)
+        self._tx.seq = (self._tx.seq + 1) % 256
+        if self._link.send(data):
+            self.stats.sent += 1
 
     def _send_heartbeat(self, tick: Tick) -> None:
         self._send(
@@ -221,8 +253,9 @@ class MavlinkSink:
         )
 
     def _send_sys_status(self, tick: Tick) -> None:
-        # Battery unknown: voltage UINT16_MAX, current -1, remaining -1.
-        self._send(self._tx.sys_status_encode(_SENSORS, _SENSORS, _SENSORS, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0))
+        # Battery unknown: voltage UINT16_MAX, current -1, remaining -1. No geofence: absent, not breached.
+        health = SENSORS | mavlink2.MAV_SYS_STATUS_GEOFENCE
+        self._send(self._tx.sys_status_encode(SENSORS, SENSORS, health, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0))
 
     def _send_attitude(self, tick: Tick) -> None:
         p, q, r = (float(w) for w in tick.rates_body_rps)
@@ -279,88 +312,149 @@ class MavlinkSink:
             )
         )
 
-    # --- incoming -------------------------------------------------------------------------------
+    def _send_home_position(self, tick: Tick) -> None:
+        run = self._run
+        self._send(
+            self._tx.home_position_encode(
+                _int(run.home_lat_deg * 1e7, *_INT32),
+                _int(run.home_lon_deg * 1e7, *_INT32),
+                _int(run.home_alt_m * 1000.0, *_INT32),
+                0.0, 0.0, -run.home_alt_m,
+                [1.0, 0.0, 0.0, 0.0],
+                0.0, 0.0, 0.0,
+                _int(tick.t_s * 1e6, 0, 2**63 - 1),
+            )
+        )
 
-    def _new_parser(self):
-        parser = mavlink2.MAVLink(None, srcSystem=self.system_id, srcComponent=self.component_id)
-        parser.robust_parsing = True
-        return parser
+    def _send_statustext(self, text: str) -> None:
+        """`text` as STATUSTEXT INFO chunks of 50 characters sharing id 1 (MAVLink 2 chunking)."""
+        chunks = [text[i:i + _STATUSTEXT_CHARS] for i in range(0, len(text), _STATUSTEXT_CHARS)]
+        for seq, chunk in enumerate(chunks):
+            self._send(self._tx.statustext_encode(mavlink2.MAV_SEVERITY_INFO, chunk.encode("ascii"), 1, seq))
+
+    # --- incoming -------------------------------------------------------------------------------
 
     def _poll(self) -> None:
         budget = MAX_MESSAGES_PER_TICK
         for _ in range(MAX_READS_PER_TICK):
-            try:
-                data = self._link.recv(_READ_BYTES)
-            except OSError:
+            read = self._link.receive()
+            if read is None:
                 return
-            if not data:
-                return
+            data, sender = read
             for message in self._parse(data):
+                self.stats.received += 1
+                if not self._trusted(message, sender):
+                    continue
                 if budget == 0:
-                    self.stats.dropped += 1
+                    self.stats.over_budget += 1
                     continue
                 budget -= 1
-                self._handle(message)
+                self.stats.handled += 1
+                self._handle(message, sender)
 
     def _parse(self, data: bytes) -> list:
         try:
             messages = self._rx.parse_buffer(data) or []
         except Exception:  # noqa: BLE001 - third-party parser fed untrusted bytes must never stop a run
-            self.stats.bad_packets += 1
-            self._rx = self._new_parser()
+            self.stats.unparseable += 1
+            self._reset_parser()
             return []
-        if self._datagrams and self._rx.buf_len() > 0:
-            self.stats.bad_packets += 1
-            self._rx = self._new_parser()
+        if self.device.datagrams and self._rx.buf_len() > 0:
+            self.stats.unparseable += 1
+            self._reset_parser()
         good = [m for m in messages if m.get_type() != "BAD_DATA"]
-        self.stats.bad_packets += len(messages) - len(good)
-        self.stats.received += len(good)
+        self.stats.unparseable += len(messages) - len(good)
         return good
+
+    def _reset_parser(self) -> None:
+        """Drop the parser's partial packet (a fresh codec sharing the link's signing state)."""
+        signing = self._rx.signing
+        self._rx = make_codecs(self.system_id, self.component_id, None)[1]
+        self._rx.signing = signing
+
+    def _trusted(self, message, sender: str) -> bool:
+        """Whether `message` from `sender` may be handled (module docstring); counts it when not. The first
+        GCS heartbeat (signed, with a key) on a link that waits makes its sender the peer."""
+        if self.key is not None and not message._signed:
+            self.stats.unsigned += 1
+            return False
+        if self.peer is None and message.get_type() == "HEARTBEAT" and message.type == mavlink2.MAV_TYPE_GCS:
+            self.peer = sender
+            self._link.set_destination(sender)
+        if self.key is None and sender != self.peer:
+            self.stats.untrusted += 1
+            return False
+        return True
+
+    def _handle(self, message, sender: str) -> None:
+        handler = self._handlers.get(message.get_type())
+        if handler is None or not self._for_us(message):
+            return
+        handler(message, f"{message.get_srcSystem()}/{message.get_srcComponent()}@{sender}")
 
     def _for_us(self, message) -> bool:
         system = getattr(message, "target_system", 0)
         component = getattr(message, "target_component", 0)
         return system in (0, self.system_id) and component in (0, self.component_id)
 
-    def _handle(self, message) -> None:
-        kind = message.get_type()
-        if kind == "HEARTBEAT" or not self._for_us(message):
-            return
-        if kind == "PARAM_REQUEST_LIST":
-            for entry in self._params.request_list():
-                self._send_param(entry)
-        elif kind == "PARAM_REQUEST_READ":
-            self._send_param(self._params.request_read(message.param_id, message.param_index))
-        elif kind == "PARAM_SET":
-            self._send_param(self._params.set(message.param_id, message.param_value))
-        elif kind in ("COMMAND_LONG", "COMMAND_INT"):
-            self._send(
-                self._tx.command_ack_encode(
-                    message.command,
-                    mavlink2.MAV_RESULT_UNSUPPORTED,
-                    target_system=message.get_srcSystem(),
-                    target_component=message.get_srcComponent(),
-                )
-            )
-        elif kind == "FILE_TRANSFER_PROTOCOL":
-            self._send_ftp_nak(message)
-        elif kind == "MISSION_REQUEST_LIST":
-            self._send(
-                self._tx.mission_count_encode(
-                    message.get_srcSystem(), message.get_srcComponent(), 0, message.mission_type
-                )
-            )
+    def _on_param_request_list(self, message, sender: str) -> None:
+        self._param_next = 0
 
-    def _send_param(self, entry: ParamEntry | None) -> None:
-        if entry is None:
+    def _send_param_batch(self) -> None:
+        if self._param_next is None:
             return
+        stop = min(self._params.count, self._param_next + PARAMS_PER_TICK)
+        for index in range(self._param_next, stop):
+            self._send_param(self._params.entry(index))
+        self._param_next = None if stop == self._params.count else stop
+
+    def _on_param_request_read(self, message, sender: str) -> None:
+        entry = self._params.request_read(message.param_id, message.param_index)
+        if entry is not None:
+            self._send_param(entry)
+
+    def _on_param_set(self, message, sender: str) -> None:
+        result = self._params.set(message.param_id, message.param_value, sender)
+        if result is not None:
+            self.stats.refused += result.refused
+            self._send_param(result.entry)
+
+    def _send_param(self, entry: ParamEntry) -> None:
         self._send(
             self._tx.param_value_encode(
                 entry.name.encode("ascii"), entry.value, mavlink2.MAV_PARAM_TYPE_REAL32, entry.count, entry.index
             )
         )
 
-    def _send_ftp_nak(self, message) -> None:
+    def _on_command(self, message, sender: str) -> None:
+        result = self.commands.dispatch(Command.from_message(message, sender, self._send))
+        self.stats.refused += result != mavlink2.MAV_RESULT_ACCEPTED
+        self._send(
+            self._tx.command_ack_encode(
+                message.command, result,
+                target_system=message.get_srcSystem(), target_component=message.get_srcComponent(),
+            )
+        )
+
+    def _command_home(self, command: Command) -> int:
+        self._send_home_position(self._tick)
+        return mavlink2.MAV_RESULT_ACCEPTED
+
+    def _command_request_message(self, command: Command) -> int:
+        """param1 = the message id: HOME_POSITION or a streamed message, sent once now."""
+        message_id = command.params[0]
+        send = self._by_id.get(int(message_id)) if math.isfinite(message_id) else None
+        if send is None:
+            return mavlink2.MAV_RESULT_UNSUPPORTED
+        send(self._tick)
+        return mavlink2.MAV_RESULT_ACCEPTED
+
+    def _on_mission_request_list(self, message, sender: str) -> None:
+        self._send(
+            self._tx.mission_count_encode(message.get_srcSystem(), message.get_srcComponent(), 0, message.mission_type)
+        )
+
+    def _send_ftp_nak(self, message, sender: str) -> None:
         """NAK `UnknownCommand` for request `(seq, session, opcode)`: header `<HBBBBBBI`, then one data byte."""
         request = bytes(message.payload)
         seq = request[0] | (request[1] << 8)
@@ -370,9 +464,7 @@ class MavlinkSink:
         reply[2], reply[3], reply[4], reply[5] = session, _FTP_OPCODE_NAK, 1, opcode
         reply[12] = _FTP_ERROR_UNKNOWN_COMMAND
         self._send(
-            self._tx.file_transfer_protocol_encode(
-                0, message.get_srcSystem(), message.get_srcComponent(), list(reply)
-            )
+            self._tx.file_transfer_protocol_encode(0, message.get_srcSystem(), message.get_srcComponent(), list(reply))
         )
 
 

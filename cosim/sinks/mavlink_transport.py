@@ -20,17 +20,11 @@ from __future__ import annotations
 import socket
 
 from cosim.errors import SimulationError
-from cosim.sinks.mavlink_device import Device
+from cosim.sinks.mavlink_device import Device, sender_name as _name
 
 READ_BYTES = 65535
 STREAM_BACKLOG_BYTES = 65536
 CONNECT_TIMEOUT_S = 2.0
-
-
-def _name(address) -> str:
-    if isinstance(address, tuple):
-        return f"{address[0]}:{address[1]}"
-    return f"unix:{address}"
 
 
 class DatagramTransport:
