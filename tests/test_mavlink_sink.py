@@ -14,21 +14,24 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink2
 
-from cosim.errors import UsageError
+from cosim.gains import GainRange
 from cosim.observer import Outcome, RunInfo, Tick
-from cosim.sinks.mavlink_sink import ERROR_NAMES, STREAM_RATES_HZ, MavlinkSink, parse_mavlink_url
+from cosim.sinks.mavlink_sink import ERROR_NAMES, PARAMS_PER_TICK, STREAM_RATES_HZ, MavlinkSink
 
 GAIN_NAMES = [f"{p}_{i}" for p in ("K", "BETA", "LAMBDA") for i in range(1, 5)] + ["GAMMA"]
+PARAM_NAMES = GAIN_NAMES + [f"{name}_{side}" for name in GAIN_NAMES for side in ("MIN", "MAX")]
 GCS_SYSTEM, GCS_COMPONENT = 255, 190
 HOME_ALT_M = 100.0
 
 
 class FakeGains:
-    """A GainTable that validates like the loop's (finite and positive) and records every request."""
+    """A GainTable whose every gain has the range [0.5, 1000] (float32 numbers); records every request."""
+
+    RANGE = GainRange(0.5, 1000.0)
 
     def __init__(self):
         self.values = {name: 1.0 + i for i, name in enumerate(GAIN_NAMES)}
-        self.requests: list[tuple[str, float]] = []
+        self.requests: list[tuple[str, float, str]] = []
 
     def names(self) -> list[str]:
         return list(self.values)
@@ -36,9 +39,12 @@ class FakeGains:
     def get(self, name: str) -> float:
         return self.values[name]
 
-    def request(self, name: str, value: float) -> float:
-        self.requests.append((name, value))
-        if math.isfinite(value) and value > 0:
+    def range(self, name: str) -> GainRange:
+        return self.RANGE
+
+    def request(self, name: str, value: float, sender: str = "") -> float:
+        self.requests.append((name, value, sender))
+        if value in self.RANGE:
             self.values[name] = value
         return self.values[name]
 
@@ -164,26 +170,6 @@ def f32(value: float) -> float:
     return float(np.float32(value))
 
 
-# --- the --mavlink value ------------------------------------------------------------------------------
-
-@pytest.mark.parametrize("text", ["udpout:127.0.0.1:14550", "udpin:0.0.0.0:14550", "tcp:localhost:5760",
-                                  "tcpin:127.0.0.1:5760", "udpbcast:192.168.1.255:14550"])
-def test_parse_accepts_pymavlink_device_strings(text):
-    assert parse_mavlink_url(text) == text
-
-
-def test_parse_off_means_no_link():
-    assert parse_mavlink_url("off") is None
-
-
-@pytest.mark.parametrize("text", ["", "on", "udpout:127.0.0.1", "udpout:127.0.0.1:0", "udpout:h:70000",
-                                  "serial:/dev/ttyUSB0", "udpout::14550"])
-def test_parse_refuses_other_text_in_one_line(text):
-    with pytest.raises(UsageError) as info:
-        parse_mavlink_url(text)
-    assert "\n" not in str(info.value) and "off" in str(info.value)
-
-
 # --- telemetry ----------------------------------------------------------------------------------------
 
 def test_every_stream_arrives_at_its_documented_rate(gcs, gains):
@@ -253,16 +239,19 @@ def test_telemetry_values_match_the_ticks(driver):
 
 # --- parameters ---------------------------------------------------------------------------------------
 
-def test_param_request_list_returns_every_gain(driver, gains):
+def test_param_request_list_returns_every_gain_and_its_range(driver, gains):
     driver.exchange(driver.gcs.codec.param_request_list_encode(1, 1), "PARAM_VALUE")
-    for _ in range(3):  # all 13 go out in one tick; let the peer drain them
+    for _ in range(len(PARAM_NAMES) // PARAMS_PER_TICK + 2):  # paced, PARAMS_PER_TICK a tick
         driver.step()
     values = driver.gcs.of_type("PARAM_VALUE")
-    assert sorted(m.param_index for m in values) == list(range(len(GAIN_NAMES)))
+    assert [m.param_index for m in values] == list(range(len(PARAM_NAMES)))
     for m in values:
-        assert m.param_id == GAIN_NAMES[m.param_index]
-        assert (m.param_count, m.param_type) == (len(GAIN_NAMES), mavlink2.MAV_PARAM_TYPE_REAL32)
-        assert m.param_value == f32(gains.get(m.param_id))
+        assert m.param_id == PARAM_NAMES[m.param_index]
+        assert (m.param_count, m.param_type) == (len(PARAM_NAMES), mavlink2.MAV_PARAM_TYPE_REAL32)
+        bound = m.param_id.rpartition("_")[2]
+        expected = {"MIN": gains.RANGE.lo, "MAX": gains.RANGE.hi}.get(bound) if m.param_index >= len(GAIN_NAMES) \
+            else gains.get(m.param_id)
+        assert m.param_value == f32(expected)
 
 
 def test_param_request_read_by_name_and_by_index(driver, gains):
@@ -276,18 +265,28 @@ def test_param_request_read_by_name_and_by_index(driver, gains):
 def test_param_set_of_a_valid_value_is_requested_and_echoed(driver, gains):
     message = driver.gcs.codec.param_set_encode(1, 1, b"K_2", 123.5, mavlink2.MAV_PARAM_TYPE_REAL32)
     (reply,) = driver.exchange(message, "PARAM_VALUE")
-    assert gains.requests == [("K_2", 123.5)]  # 123.5 is exact in float32
+    ((name, asked, sender),) = gains.requests
+    assert (name, asked) == ("K_2", 123.5)  # 123.5 is exact in float32
+    assert sender == f"{GCS_SYSTEM}/{GCS_COMPONENT}@127.0.0.1:{driver.gcs.port.getsockname()[1]}"
     assert (reply.param_id, reply.param_value, reply.param_index) == ("K_2", 123.5, 1)
 
 
-@pytest.mark.parametrize("bad", [-5.0, math.nan, 0.0])
-def test_param_set_of_an_invalid_value_echoes_the_old_one(driver, gains, bad):
+@pytest.mark.parametrize("bad", [-5.0, math.nan, 0.0, 0.25, 2000.0, math.inf, 1e-40, 3e38])
+def test_param_set_outside_the_range_echoes_the_old_value_and_is_counted(driver, gains, bad):
     old = gains.get("BETA_3")
     message = driver.gcs.codec.param_set_encode(1, 1, b"BETA_3", bad, mavlink2.MAV_PARAM_TYPE_REAL32)
     (reply,) = driver.exchange(message, "PARAM_VALUE")
-    ((name, requested),) = gains.requests
-    assert name == "BETA_3" and (requested == bad or (math.isnan(bad) and math.isnan(requested)))
+    ((name, requested, _),) = gains.requests
+    assert name == "BETA_3" and (requested == f32(bad) or (math.isnan(bad) and math.isnan(requested)))
     assert reply.param_id == "BETA_3" and reply.param_value == old
+    assert driver.sink.stats.refused == 1
+
+
+def test_param_set_of_a_bound_is_refused(driver, gains):
+    message = driver.gcs.codec.param_set_encode(1, 1, b"K_1_MAX", 5.0, mavlink2.MAV_PARAM_TYPE_REAL32)
+    (reply,) = driver.exchange(message, "PARAM_VALUE")
+    assert (reply.param_id, reply.param_value) == ("K_1_MAX", gains.RANGE.hi) and gains.requests == []
+    assert driver.sink.stats.refused == 1
 
 
 def test_param_set_of_an_unknown_name_gets_no_reply(driver, gains):
@@ -350,7 +349,7 @@ def test_garbage_datagrams_are_ignored(driver, gains):
         for data in garbage[i:i + 10]:
             driver.gcs.port.sendto(data, driver.gcs.sink_address)
         driver.step()
-    assert sink.stats.bad_packets > 0
+    assert sink.stats.unparseable > 0
     assert len(driver.gcs.of_type("ATTITUDE")) - attitudes_before >= 14  # 30 ticks at 50 Hz: telemetry went on
     # A truncated packet header must not swallow the next datagram.
     driver.gcs.port.sendto(b"\xfd\xff", driver.gcs.sink_address)
@@ -395,7 +394,9 @@ def test_a_param_set_changes_the_gain_the_controller_uses(gcs):
     result = fly(config, [PeerAction(gcs, k_sent, lambda station: station.send(set_k1)), MavlinkSink(gcs.url)])
     trace = result.recording
     (change,) = result.outcome.gain_changes
-    assert (change.name, change.old, change.new, change.accepted) == ("K_1", 300.0, 250.0, True)
+    assert (change.name, change.asked, change.before, change.after, change.outcome) == (
+        "K_1", 250.0, 300.0, 250.0, "accepted")
+    assert change.sender.startswith(f"{GCS_SYSTEM}/{GCS_COMPONENT}@127.0.0.1:")
     # The datagram is on loopback and the sink polls every tick: applied between two ticks, a few at most.
     assert k_sent < change.k <= k_sent + 10
     assert np.all(trace["K"][:change.k, 0] == 300.0) and np.all(trace["K"][change.k:, 0] == 250.0)
@@ -420,7 +421,7 @@ def test_garbage_packets_leave_the_trace_identical_to_a_clean_run(gcs):
 
     sink = MavlinkSink(gcs.url)
     noisy = fly(config, [PeerAction(gcs, 1, send_garbage, every_tick=True), sink]).recording
-    assert sink.stats.bad_packets > 0
+    assert sink.stats.unparseable > 0
     assert noisy.channels.keys() == clean.channels.keys()
     for name, channel in clean.channels.items():
         assert np.array_equal(noisy[name], channel), name  # same seed, same run: bit-identical

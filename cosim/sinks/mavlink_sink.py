@@ -273,7 +273,7 @@ class MavlinkSink:
                 _int(tick.lat_deg * 1e7, *_INT32),
                 _int(tick.lon_deg * 1e7, *_INT32),
                 _int(tick.altitude_m * 1000.0, *_INT32),
-                _int((tick.altitude_m - self._home_alt_m) * 1000.0, *_INT32),
+                _int((tick.altitude_m - self._run.home_alt_m) * 1000.0, *_INT32),
                 _int(vn, *_INT16),
                 _int(ve, *_INT16),
                 _int(vd, *_INT16),
