@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import select
+import socket
 import time
 
 import numpy as np
@@ -425,3 +426,120 @@ def test_garbage_packets_leave_the_trace_identical_to_a_clean_run(gcs):
     assert noisy.channels.keys() == clean.channels.keys()
     for name, channel in clean.channels.items():
         assert np.array_equal(noisy[name], channel), name  # same seed, same run: bit-identical
+
+
+# --- home, status, trust, signing ----------------------------------------------------------------------
+
+def test_home_position_is_streamed_and_sent_on_request(driver):
+    codec = driver.gcs.codec
+    (by_command,) = driver.exchange(codec.command_long_encode(1, 1, mavlink2.MAV_CMD_GET_HOME_POSITION,
+                                                              0, 0, 0, 0, 0, 0, 0, 0), "HOME_POSITION")
+    (by_request,) = driver.exchange(codec.command_long_encode(1, 1, mavlink2.MAV_CMD_REQUEST_MESSAGE, 0,
+                                                              mavlink2.MAVLINK_MSG_ID_HOME_POSITION, 0, 0, 0, 0, 0, 0),
+                                    "HOME_POSITION")
+    acks = driver.gcs.of_type("COMMAND_ACK")
+    assert [(a.command, a.result) for a in acks] == [(mavlink2.MAV_CMD_GET_HOME_POSITION, mavlink2.MAV_RESULT_ACCEPTED),
+                                                     (mavlink2.MAV_CMD_REQUEST_MESSAGE, mavlink2.MAV_RESULT_ACCEPTED)]
+    for home in (by_command, by_request):  # RunInfo's home: 45 deg N, 7 deg E, 100 m
+        assert (home.latitude, home.longitude, home.altitude) == (450_000_000, 70_000_000, 100_000)
+    streamed = [m for m in driver.gcs.of_type("HOME_POSITION") if m not in (by_command, by_request)]
+    assert len(streamed) == 1  # tick 0 of the 0.5 Hz stream (the driver has run < 2 s of sim time)
+
+
+def test_sys_status_is_truthful_and_has_no_fence(driver):
+    (status, *_) = driver.gcs.of_type("SYS_STATUS")
+    fence, gps = mavlink2.MAV_SYS_STATUS_GEOFENCE, mavlink2.MAV_SYS_STATUS_SENSOR_GPS
+    assert status.onboard_control_sensors_present & (fence | gps) == 0
+    assert status.onboard_control_sensors_present & mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    assert status.onboard_control_sensors_health & fence  # absent and so not breached
+
+
+def test_link_counters_go_out_as_statustext_at_the_end(gcs, gains):
+    sink = MavlinkSink(gcs.url)
+    drive = Driver(sink, gcs, gains)
+    drive.step()
+    gcs.port.sendto(b"\xfd\x09garbage", gcs.sink_address)
+    drive.step()
+    sink.on_end(Outcome("completed", "", drive.k))
+    gcs.receive(time.perf_counter() + 0.05)
+    text = "".join(m.text for m in gcs.of_type("STATUSTEXT"))
+    assert text.startswith("link: received 0, unparseable 1,") and f"sent {sink.stats.sent - 3}" in text
+
+
+def test_writes_from_another_port_are_counted_and_dropped(driver, gains):
+    intruder = mavutil.mavlink_connection("udpout:127.0.0.1:1", source_system=GCS_SYSTEM,
+                                          source_component=GCS_COMPONENT)  # the port is replaced below
+    codec = mavlink2.MAVLink(None, srcSystem=GCS_SYSTEM, srcComponent=GCS_COMPONENT)
+    packet = codec.param_set_encode(1, 1, b"K_1", 250.0, mavlink2.MAV_PARAM_TYPE_REAL32).pack(codec)
+    try:
+        for _ in range(5):
+            intruder.port.sendto(packet, driver.gcs.sink_address)
+            driver.step()
+    finally:
+        intruder.close()
+    assert gains.requests == [] and driver.sink.stats.untrusted == 5
+    assert driver.gcs.of_type("PARAM_VALUE") == []  # no answer to the intruder, nor to the station
+
+
+def test_a_registered_command_handler_is_dispatched(driver):
+    seen = []
+    driver.sink.commands.register(mavlink2.MAV_CMD_DO_REPOSITION,
+                                  lambda command: seen.append(command.params) or mavlink2.MAV_RESULT_ACCEPTED)
+    message = driver.gcs.codec.command_int_encode(1, 1, 6, mavlink2.MAV_CMD_DO_REPOSITION, 0, 0,
+                                                  -1, 0, 0, 0, 296_000_000, -951_600_000, 80.0)
+    (ack,) = driver.exchange(message, "COMMAND_ACK")
+    assert ack.result == mavlink2.MAV_RESULT_ACCEPTED
+    assert seen == [(-1.0, 0.0, 0.0, 0.0, 296_000_000, -951_600_000, 80.0)]
+
+
+def signing_codec(key: bytes | None, system: int, link_id: int):
+    """A ground station's codec, signing with `key` when given (timestamps from now, as MAVProxy's)."""
+    from cosim.sinks.mavlink_signing import signing_timestamp
+
+    codec = mavlink2.MAVLink(None, srcSystem=system, srcComponent=GCS_COMPONENT)
+    if key is not None:
+        codec.signing.secret_key, codec.signing.link_id = key, link_id
+        codec.signing.timestamp, codec.signing.sign_outgoing = signing_timestamp(), True
+    return codec
+
+
+def test_signed_and_unsigned_peers_side_by_side(tmp_path):
+    from cosim.sinks.mavlink_signing import load_key
+
+    (tmp_path / "key").write_text("correct horse battery staple\n")
+    key = load_key(tmp_path / "key")
+    gains = FakeGains()
+    sink = MavlinkSink("udpin:127.0.0.1:0", key=key)
+    sink.on_start(run_info(gains, 0.01, 100))
+    address = ("127.0.0.1", int(sink._link.local_address.rpartition(":")[2]))
+    signed, unsigned = (socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(2))
+    signer, plain = signing_codec(key, GCS_SYSTEM, 1), signing_codec(None, 254, 0)
+    forger = signing_codec(b"\x00" * 32, 253, 0)  # a wrong key, and a timestamp a year ahead
+    forger.signing.timestamp += 100_000 * 86400 * 365
+    tick = Tick()
+
+    def send(sock, codec, message):
+        sock.sendto(message.pack(codec), address)
+        codec.seq = (codec.seq + 1) % 256
+
+    try:
+        for k in range(3):
+            for sock, codec in ((signed, signer), (unsigned, plain), (unsigned, forger)):
+                send(sock, codec, codec.heartbeat_encode(mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0, 0))
+                send(sock, codec, codec.param_set_encode(1, 1, b"K_%d" % (k + 1), 200.0 + k, mavlink2.MAV_PARAM_TYPE_REAL32))
+            time.sleep(0.01)
+            sink.on_tick(synthetic_tick(tick, k, 0.01))
+        signed.settimeout(1.0)
+        data = signed.recv(65535)
+        signed_name = "127.0.0.1:%d" % signed.getsockname()[1]
+    finally:
+        sink.on_end(Outcome("completed", "", 3))
+        signed.close()
+        unsigned.close()
+    assert [(n, v) for n, v, _ in gains.requests] == [("K_1", 200.0), ("K_2", 201.0), ("K_3", 202.0)]
+    assert sink.stats.unsigned == 12 and sink.stats.handled == 6  # 2 peers x 2 messages x 3 ticks refused
+    assert sink.peer == signed_name
+    # telemetry is signed: a parser with the key and no unsigned callback takes it
+    checker = signing_codec(key, 200, 0)
+    (message, *_) = checker.parse_buffer(data)
+    assert message._signed and data[2] & mavlink2.MAVLINK_IFLAG_SIGNED
