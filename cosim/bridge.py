@@ -111,6 +111,8 @@ class Loop:
                     _sleep_until(wall0 + done * self.control_dt_s / self.speed)
         except KeyboardInterrupt:
             status, message = "interrupted", f"interrupted at t = {done * self.control_dt_s:.3f} s"
+        if self.gains.pending:  # requests that came with the last tick: recorded, never in effect
+            self.gains.apply(done)
         outcome = Outcome(status=status, message=message, ticks_done=done,
                           gain_changes=tuple(self.gains.changes),
                           refused_unrecorded=self.gains.refused_unrecorded)

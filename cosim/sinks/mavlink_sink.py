@@ -43,7 +43,8 @@ Incoming traffic is read without blocking on every tick: at most `MAX_READS_PER_
 - FILE_TRANSFER_PROTOCOL (MAVFTP): there is no file system; every request gets a NAK with error
   `UnknownCommand`, so MAVProxy and QGC fall back to the parameter protocol at once.
 - MISSION_REQUEST_LIST: answered with MISSION_COUNT 0 (no mission, fence or rally points).
-- Anything else is ignored. Bytes that do not parse are counted in `unparseable`; a UDP datagram is
+- Anything else is ignored. Bytes that do not parse, and packets of unknown message ids (which
+  cannot be checked), are counted in `unparseable`; a UDP datagram is
   parsed on its own, so bytes left over from a garbled one never swallow the next.
 
 Counters (`MavlinkStats`): `received` = `handled` + `untrusted` + `unsigned` + `over_budget`; `refused`
@@ -359,11 +360,13 @@ class MavlinkSink:
             self.stats.unparseable += 1
             self._reset_parser()
             return []
-        if self.device.datagrams and self._rx.buf_len() > 0:
-            self.stats.unparseable += 1
-            self._reset_parser()
-        good = [m for m in messages if m.get_type() != "BAD_DATA"]
+        # unknown message ids are not checked at all (pymavlink returns them before their CRC): garbage too
+        good = [m for m in messages if not isinstance(m, (mavlink2.MAVLink_bad_data, mavlink2.MAVLink_unknown))]
         self.stats.unparseable += len(messages) - len(good)
+        if self.device.datagrams and (self._rx.buf_len() > 0 or len(good) < len(messages)):
+            # a datagram stands alone: its leftovers, or a garbled header's expectations, go with it
+            self.stats.unparseable += self._rx.buf_len() > 0
+            self._reset_parser()
         return good
 
     def _reset_parser(self) -> None:
