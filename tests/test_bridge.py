@@ -71,7 +71,8 @@ def test_gain_change_is_applied_between_ticks_and_recorded():
     outcome = loop.run()
     K = recorder.recording["K"]
     assert K[100, 1] == pytest.approx(300.03) and K[101, 1] == 150.0  # in force from the next tick
-    assert [(c.k, c.name, c.accepted) for c in outcome.gain_changes] == [(101, "K_2", True), (101, "BETA_1", False)]
+    assert [(c.k, c.name, c.asked, c.after, c.outcome) for c in outcome.gain_changes] == [
+        (101, "K_2", 150.0, 150.0, "accepted"), (101, "BETA_1", -1.0, 72.4, "refused")]
 
 
 def test_ctrl_c_stops_the_run_and_keeps_the_data():
