@@ -1,4 +1,5 @@
-"""Flat-earth conversion between latitude/longitude and a local NED frame at a home point (m, deg).
+"""Flat-earth conversion between latitude/longitude and a local NED frame at a home point (m, deg), and
+headings in that frame drawn without jumps (`continuous_heading_deg`).
 
 A spherical earth of radius 6 371 km; good to centimetres over the few kilometres of a flight.
 """
@@ -22,3 +23,15 @@ def geodetic_from_ned(home_lat_deg: float, home_lon_deg: float, north_m: float,
     lat = home_lat_deg + np.degrees(north_m / EARTH_RADIUS_M)
     lon = home_lon_deg + np.degrees(east_m / (EARTH_RADIUS_M * np.cos(np.radians(home_lat_deg))))
     return float(lat), float(lon)
+
+
+
+def continuous_heading_deg(yaw_rad: np.ndarray, previous_deg: float | None = None) -> np.ndarray:
+    """Headings in degrees (0 = north, clockwise) without the jumps at 0/360: unwrapped, and shifted by whole
+    turns so that the first lies within 180 deg of `previous_deg` (the last heading of an earlier batch),
+    or of 0 when there is none."""
+    heading = np.degrees(np.unwrap(np.asarray(yaw_rad, dtype=float)))
+    if heading.size == 0:
+        return heading
+    target = 0.0 if previous_deg is None else previous_deg
+    return heading - 360.0 * np.round((heading[0] - target) / 360.0)

@@ -94,7 +94,7 @@ def test_divergence_exits_1_and_keeps_json_and_rrd(tmp_path):
     assert "diverged at t =" in proc.stderr and "Traceback" not in proc.stderr
     summary = json.loads((tmp_path / "out.json").read_text())
     assert summary["status"] == "diverged" and 0 < summary["sim_time_s"] < 3.0
-    assert (tmp_path / "plots" / "outputs.png").stat().st_size > 0
+    assert (tmp_path / "plots" / "fig2-5_outputs.png").stat().st_size > 0
     verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", "run.rrd"],
                             cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert verify.returncode == 0, verify.stderr

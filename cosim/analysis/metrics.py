@@ -1,11 +1,13 @@
 """The figures a flight is judged by, computed from its recording.
 
-- `rms_error`: root mean square of the true tracking error `e = y - y_m` over the whole run, per output.
+- `rms_error`: root mean square of the true tracking error `e = y - y_ref` over the whole run, per output.
 - `max_steady_state_error`: max |e| over the steady-state window, the last `FlightConfig.window_s` seconds
   of the configured duration (None when the run stopped before the window began).
 - `control_effort_rms`: RMS of the applied input perturbation per input (paper units).
 - `saturation_pct`: share of ticks at which an input was clipped at its limit.
-- `gust_peak_mps`: the largest gust magnitude seen (any direction); `wall_s` and `realtime_factor` (sim time / wall time).
+- `gust_start_s`: when the configured gust starts (None without one; it may lie after the end of a short run);
+  `gust_peak_mps`: the largest gust magnitude seen (any direction); `wall_s` and `realtime_factor` (sim
+  time / wall time, the flight alone: a viewer's start-up is not in it).
 - `gust_settling_s`: per output, the seconds from the gust's onset until |e| stays below `SETTLE_BOUNDS`
   for `SETTLE_HOLD_S` (None if it never does, or there was no gust); the paper's gust lasts 2H/V = 1.22 s.
   `gust_peak_error`: max |e| per output while the gust blows.
@@ -121,6 +123,7 @@ def summarize(recording: Recording, config: FlightConfig, wall_s: float) -> dict
         "max_steady_state_error": _per(OUTPUT_NAMES, max_ss),
         "control_effort_rms": _per(INPUT_NAMES, np.sqrt(np.mean(recording["u_applied"] ** 2, axis=0))),
         "saturation_pct": _per(INPUT_NAMES, 100.0 * np.mean(recording["saturated"], axis=0)),
+        "gust_start_s": None if config.gust is None else config.gust.start_s,
         "gust_peak_mps": float(np.max(recording["gust_mps"], initial=0.0)),
         "gust_settling_s": None if settling is None else _per(OUTPUT_NAMES, settling),
         "gust_peak_error": None if settling is None else _per(OUTPUT_NAMES, gust_peak_error(recording)),
@@ -133,38 +136,85 @@ def summarize(recording: Recording, config: FlightConfig, wall_s: float) -> dict
     }
 
 
-def format_summary(summary: dict) -> str:
-    """A plain-text table of the summary for the terminal."""
-    lines = [f"status: {summary['status']}" + (f" ({summary['message']})" if summary["message"] else ""),
-             f"{'output':<12}{'RMS error':>12}{'max |e| ss':>12}"]
+def seconds_text(t_s: float) -> str:
+    """A time for people: at most two decimals, no trailing zeros ('3.33', '5', '20.5')."""
+    return f"{t_s:.2f}".rstrip("0").rstrip(".")
+
+
+def _status_lines(summary: dict) -> list[str]:
+    return [f"status: {summary['status']}" + (f" ({summary['message']})" if summary["message"] else "")]
+
+
+def _error_lines(summary: dict) -> list[str]:
+    lo, hi = (seconds_text(t) for t in summary["steady_window_s"])
+    lines = [f"{'output':<12}{'RMS error':>12}{'max |e| ss':>12}  (steady-state window {lo}-{hi} s)"]
     for name in OUTPUT_NAMES:
         ss = summary["max_steady_state_error"][name]
         lines.append(f"{name:<12}{summary['rms_error'][name]:>12.3e}{'-' if ss is None else f'{ss:.3e}':>12}")
+    if all(v is None for v in summary["max_steady_state_error"].values()):
+        lines.append(f"(the run stopped at {seconds_text(summary['sim_time_s'])} s, before the window began)")
+    return lines
+
+
+def _gust_lines(summary: dict) -> list[str]:
+    start = summary.get("gust_start_s")
+    if start is None:
+        return []
+    if start >= summary["sim_time_s"]:
+        return [f"gust: none felt; it starts at {seconds_text(start)} s, after the end of this "
+                f"{seconds_text(summary['sim_time_s'])} s flight"]
     settle = summary["gust_settling_s"]
+    lines = [f"gust from {seconds_text(start)} s: peak {summary['gust_peak_mps']:.2f} m/s"]
     if settle is not None:
         lines.append(f"{'gust':<12}{'peak |e|':>12}{'bound':>8}  settled (|e| < bound for {SETTLE_HOLD_S:g} s)")
         for n in OUTPUT_NAMES:
             lines.append(f"{n:<12}{summary['gust_peak_error'][n]:>12.3e}{summary['settle_bounds'][n]:>8g}  " +
                          ("never" if settle[n] is None else f"{settle[n]:.2f} s after its onset"))
-    lines.append(f"{'input':<14}{'RMS':>10}{'saturated':>11}")
+    return lines
+
+
+def _input_lines(summary: dict) -> list[str]:
+    lines = [f"{'input':<14}{'RMS':>10}{'saturated':>11}"]
     for name in INPUT_NAMES:
         lines.append(f"{name:<14}{summary['control_effort_rms'][name]:>10.3f}"
                      f"{summary['saturation_pct'][name]:>10.2f}%")
+    return lines
+
+
+def _envelope_lines(summary: dict) -> list[str]:
     envelope = summary["envelope"]
-    if envelope["degraded"]:
-        lines.append(f"DEGRADED: tracking left the envelope at t = {envelope['first_exit_s']:.2f} s, after the "
-                     f"gain change accepted at t = {envelope['first_accepted_change_s']:.2f} s")
+    if not envelope["degraded"]:
+        return []
+    return [f"DEGRADED: tracking left the envelope at t = {envelope['first_exit_s']:.2f} s, after the "
+            f"gain change accepted at t = {envelope['first_accepted_change_s']:.2f} s"]
+
+
+def _gain_request_lines(summary: dict) -> list[str]:
     changes = summary["gain_changes"]
-    if changes or summary["refused_gain_changes_unrecorded"]:
-        accepted = sum(c["outcome"] == "accepted" for c in changes)
-        lines.append(f"gain requests: {accepted} accepted, {len(changes) - accepted + summary['refused_gain_changes_unrecorded']}"
-                     f" refused")
-    if "mavlink" in summary:
-        link = summary["mavlink"]
-        lines.append("mavlink: " + ", ".join(f"{k} {v}" for k, v in link.items()))
-    lo, hi = summary["steady_window_s"]
+    if not (changes or summary["refused_gain_changes_unrecorded"]):
+        return []
+    accepted = sum(c["outcome"] == "accepted" for c in changes)
+    return [f"gain requests: {accepted} accepted, "
+            f"{len(changes) - accepted + summary['refused_gain_changes_unrecorded']} refused"]
+
+
+def _mavlink_lines(summary: dict) -> list[str]:
+    if "mavlink" not in summary:
+        return []
+    return ["mavlink: " + ", ".join(f"{k} {v}" for k, v in summary["mavlink"].items())]
+
+
+def _timing_lines(summary: dict) -> list[str]:
     rtf = summary["realtime_factor"]
-    lines.append(f"steady-state window {lo:g}-{hi:g} s; gust peak {summary['gust_peak_mps']:.2f} m/s; "
-                 f"{summary['sim_time_s']:.1f} s simulated in {summary['wall_s']:.2f} s wall "
-                 f"(x{rtf:.1f} real time)" if rtf else "")
-    return "\n".join(lines)
+    pace = f" (x{rtf:.1f} real time)" if rtf else ""
+    return [f"{summary['sim_time_s']:.1f} s simulated in {summary['wall_s']:.2f} s wall{pace}"]
+
+
+SUMMARY_SECTIONS = (_status_lines, _error_lines, _gust_lines, _input_lines, _envelope_lines, _gain_request_lines,
+                    _mavlink_lines, _timing_lines)
+"""The sections of the printed summary, in order: each takes the summary dict and returns its lines."""
+
+
+def format_summary(summary: dict) -> str:
+    """A plain-text table of the summary for the terminal (and the recording's summary document)."""
+    return "\n".join(line for section in SUMMARY_SECTIONS for line in section(summary))

@@ -1,26 +1,36 @@
 """`cosim fly`: trim, fly the reference manoeuvre under the controller, stream, summarise.
 
+Order of events: the settings and every output path (`--json`, `--plots`, `--rerun save=PATH` or the
+default `flight.rrd`, the ports of `--rerun serve`) are checked first, then the rerun viewer is opened
+(its start-up is not counted in the real-time figure), then the aircraft is loaded and trimmed and the
+flight flown. A Ctrl-C during start-up stops with one line (exit 1); during the flight it ends the run and
+keeps everything recorded (exit 1). At the end the summary is printed and logged to the recording, then
+the JSON and the plots are written, each on its own (what could not be written is named, exit 1), and the
+summary ends with where each output went. With `--rerun serve` the web viewer keeps serving after the
+flight, until Ctrl-C or for `--serve-linger-s` seconds.
+
 Pacing: `--speed 1` is real time, `--speed 0` as fast as possible. Without `--speed`, the flight runs in
-real time when a live rerun viewer (spawn/connect) or a MAVLink ground station is attached, and as fast as
-possible otherwise. A progress bar runs when not in real time.
+real time when a rerun viewer was reached (spawn/connect) or MAVLink telemetry goes out, and as fast as
+possible otherwise (a `serve`d web viewer keeps the whole flight, so it does not need real time). A
+progress bar runs when not in real time.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
 import math
 import os
 import sys
+import time
 from pathlib import Path
 
 from cosim import config as cfg
 from cosim import paper_data
+from cosim.commands.outputs import Outputs, check_file, check_folder
 from cosim.environment.gust import DIRECTIONS_NED, GUST_START_S, CosineGust
 from cosim.environment.turbulence import TURBULENCE_LEVELS
-from cosim.errors import UsageError
-from cosim.jsonio import write_json
+from cosim.errors import SimulationError, UsageError
 from cosim.sinks.mavlink_device import DEFAULT_URL as DEFAULT_MAVLINK_URL
 from cosim.slots import OUTPUT_SYMBOLS
 
@@ -47,7 +57,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"noise SNR on channel {'|'.join(OUTPUT_SYMBOLS)}, e.g. v=20 (default) or q=30; inf turns it off")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--speed", type=float, default=None, help="1 real time, 0 as fast as possible")
-    p.add_argument("--rerun", default=None, help="spawn|connect[=URL]|save=PATH|off")
+    p.add_argument("--rerun", default=None,
+                   help="spawn | connect[=URL] | serve[=PORT] (web viewer on 127.0.0.1:PORT, default 9090, data "
+                        "on PORT+1) | save=PATH | off")
+    p.add_argument("--serve-linger-s", type=float, default=None, metavar="S",
+                   help="with --rerun serve: keep serving S seconds after the flight (default: until Ctrl-C)")
     p.add_argument("--mavlink", default=DEFAULT_MAVLINK_URL, help="pymavlink device string, or off")
     p.add_argument("--mavlink-key", type=Path, default=None, metavar="FILE",
                    help="MAVLink 2 signing: FILE holds the passphrase (as MAVProxy's 'signing setup')")
@@ -84,63 +98,155 @@ def config_from_args(args) -> cfg.FlightConfig:
     )
 
 
-def build_observers(args, config):
-    """The rerun and MAVLink observers the options ask for, and the pacing they imply."""
-    from cosim.sinks.mavlink_signing import load_key
-    from cosim.sinks.mavlink_sink import MavlinkSink, parse_mavlink_url
-    from cosim.sinks.rerun_sink import RerunSink, default_rerun_target, parse_rerun_target
+def rerun_target_of(args):
+    from cosim.sinks.rerun_sink import default_rerun_target, parse_rerun_target
 
-    target = parse_rerun_target(args.rerun) if args.rerun else default_rerun_target(os.environ)
-    url = parse_mavlink_url(args.mavlink)  # checked here, before anything flies
-    if args.mavlink_key is not None and url is None:
-        raise UsageError("--mavlink-key needs a --mavlink link")
-    key = None if args.mavlink_key is None else load_key(args.mavlink_key)
-    observers = [] if target.kind == "off" else [RerunSink(target)]
-    if url is not None:
-        observers.append(MavlinkSink(url, key=key))
-    live = target.kind in ("spawn", "connect") or url is not None
-    speed = (1.0 if live else 0.0) if args.speed is None else args.speed
-    return observers, dataclasses.replace(config, speed=speed)
+    return parse_rerun_target(args.rerun) if args.rerun else default_rerun_target(os.environ)
+
+
+def check_outputs(args, target) -> None:
+    """Every output path and port, before anything runs (`UsageError` naming the flag)."""
+    from cosim.sinks.rerun_sink import check_serve_ports
+
+    if args.json is not None:
+        check_file(args.json, "--json")
+    if args.plots is not None:
+        check_folder(args.plots, "--plots")
+    if target.kind == "save":
+        check_file(target.path, "--rerun save" if args.rerun else "--rerun (default save=flight.rrd)")
+    if target.kind == "serve":
+        check_serve_ports(target)
+    if args.serve_linger_s is not None:
+        if target.kind != "serve":
+            raise UsageError("--serve-linger-s goes with --rerun serve[=PORT]")
+        if not (math.isfinite(args.serve_linger_s) and args.serve_linger_s >= 0):
+            raise UsageError(f"--serve-linger-s must be a number of seconds >= 0, got {args.serve_linger_s}")
+
+
+def pacing(args, rerun_sink, mavlink_url) -> tuple[float, str]:
+    """The speed factor, and the line that says why: what is really attached, or the flag that asked."""
+    duration = f"flying {args.duration_s:g} s"
+    if args.speed is not None:
+        return args.speed, ("" if args.speed == 0 else f"{duration} at x{args.speed:g} real time (--speed {args.speed:g})")
+    reasons = []
+    if rerun_sink is not None and rerun_sink.live and rerun_sink.target.kind != "serve":
+        reasons.append(rerun_sink.where)
+    if mavlink_url is not None:
+        reasons.append(f"MAVLink telemetry to {args.mavlink}")
+    if not reasons:
+        return 0.0, ""
+    return 1.0, f"{duration} in real time, for {' and '.join(reasons)} (--speed 0 runs as fast as possible)"
 
 
 def run(args) -> int:
-    from cosim.flight import fly
     from cosim.analysis.metrics import format_summary, summarize
-    from cosim.sinks.mavlink_sink import MavlinkSink
+    from cosim.sinks.mavlink_signing import load_key
+    from cosim.sinks.mavlink_sink import MavlinkSink, parse_mavlink_url
+    from cosim.sinks.rerun_sink import RerunSink
 
     config = config_from_args(args)
-    if args.plots is not None and args.plots.exists() and not args.plots.is_dir():
-        raise UsageError(f"--plots {args.plots} exists and is not a folder")
-    observers, config = build_observers(args, config)
-    if config.speed > 0:
-        print(f"flying {config.duration_s:g} s at x{config.speed:g} real time (a live viewer or ground station is "
-              f"attached; --speed 0 runs as fast as possible)", file=sys.stderr)
-    if config.speed == 0:
-        with _progress_bar(config) as update:
-            result = fly(config, observers, progress=update)
-    else:
-        result = fly(config, observers)
-    summary = summarize(result.recording, config, result.wall_s)
-    for sink in observers:
-        if isinstance(sink, MavlinkSink):
-            summary["mavlink"] = sink.link_summary()
-    summary["settings"] = settings_of(config)
-    print(format_summary(summary))
-    if args.json:
-        write_json(args.json, summary)
-        print(f"summary written to {args.json}")
-    if args.plots:
-        from cosim.analysis.plots import write_plots
-
-        paths = write_plots(result.recording, args.plots, title=f"cosim fly --plant {config.plant}")
-        print(f"plots written to {args.plots}/ ({', '.join(p.name for p in paths)})")
-    if result.outcome.status != "completed":
+    target = rerun_target_of(args)
+    mavlink_url = parse_mavlink_url(args.mavlink)  # checked here, before anything flies
+    if args.mavlink_key is not None and mavlink_url is None:
+        raise UsageError("--mavlink-key needs a --mavlink link")
+    key = None if args.mavlink_key is None else load_key(args.mavlink_key)
+    check_outputs(args, target)
+    rerun_sink = None if target.kind == "off" else RerunSink(target)
+    try:
+        if rerun_sink is not None:
+            rerun_sink.open()
+            if rerun_sink.web_url:
+                print(f"web viewer: {rerun_sink.web_url}", file=sys.stderr)
+        mavlink_sink = None if mavlink_url is None else MavlinkSink(mavlink_url, key=key)
+        observers = [s for s in (rerun_sink, mavlink_sink) if s is not None]
+        speed, why = pacing(args, rerun_sink, mavlink_url)
+        config = dataclasses.replace(config, speed=speed)
+        if why:
+            print(why, file=sys.stderr)
+        result = _fly(config, observers)
+        summary = summarize(result.recording, config, result.wall_s)
+        if mavlink_sink is not None:
+            summary["mavlink"] = mavlink_sink.link_summary()
+        summary["settings"] = settings_of(config)
+        text = format_summary(summary)
+        print(text)
+        outputs = _write_outputs(args, config, result, summary, rerun_sink, text)
+        if mavlink_url is not None:
+            outputs.add("MAVLink telemetry", args.mavlink)
+        print("\n".join(outputs.lines()))
+        if rerun_sink is not None and rerun_sink.web_url:
+            _linger(rerun_sink.web_url, args.serve_linger_s)
+    finally:
+        if rerun_sink is not None:
+            rerun_sink.close()
+    failed = result.outcome.status != "completed"
+    if failed:
         print(f"cosim fly: {result.outcome.message}; the data up to then were kept", file=sys.stderr)
-        return 1
-    if summary["envelope"]["degraded"]:  # exit 0 means completed, not fine: README
+    elif summary["envelope"]["degraded"]:  # exit 0 means completed, not fine: README
         print("cosim fly: completed, but degraded: tracking left the envelope after an accepted gain change",
               file=sys.stderr)
-    return 0
+    if outputs.failed:
+        print(f"cosim fly: could not write {'; '.join(outputs.failed)}; the other outputs were written", file=sys.stderr)
+    return 1 if failed or outputs.failed else 0
+
+
+def _fly(config: cfg.FlightConfig, observers):
+    """`cosim.flight.fly`, with a progress bar when not in real time; a Ctrl-C before the first tick is a
+    `SimulationError` (the bridge itself handles one during the flight)."""
+    from cosim.commands.progress import progress_bar
+    from cosim.flight import fly
+
+    try:
+        if config.speed > 0:
+            return fly(config, observers)
+        step = max(1, config.n_ticks // 200)  # redraw every 0.5 % of the run
+        with progress_bar(config.n_ticks, "tick", f"fly {config.plant}", lazy=True) as bar:
+            def update(k: int) -> None:
+                if (k + 1) % step == 0:
+                    bar.update(step)
+
+            return fly(config, observers, progress=update)
+    except KeyboardInterrupt:
+        raise SimulationError("interrupted (Ctrl-C) during start-up, before the first tick; nothing was flown")
+
+
+def _write_outputs(args, config, result, summary, rerun_sink, text) -> Outputs:
+    """Log the summary to the recording, write the JSON and the plots, each on its own."""
+    from cosim.analysis.plots import run_title, write_plots
+    from cosim.jsonio import write_json
+
+    outputs = Outputs()
+    if rerun_sink is not None:
+        rerun_sink.log_summary(text)
+        if rerun_sink.saved_to is not None:
+            outputs.add("rerun recording", f"{rerun_sink.saved_to} (open it with: rerun {rerun_sink.saved_to})")
+        elif rerun_sink.live:
+            outputs.add("rerun", rerun_sink.where)
+    if args.json is not None:
+        outputs.write("JSON summary", "--json", args.json, lambda: write_json(args.json, summary))
+    if args.plots is not None:
+        files = write_plots(result.recording, args.plots, title=run_title(config),
+                            steady_window_s=tuple(summary["steady_window_s"]))
+        if files.written:
+            outputs.add("plots", f"{args.plots}/ ({', '.join(p.name for p in files.written)})")
+        for path, why in files.failed:
+            outputs.fail("--plots", path, why)
+    return outputs
+
+
+def _linger(url: str, linger_s: float | None) -> None:
+    """Keep the web viewer serving: `linger_s` seconds, or until Ctrl-C when None."""
+    how = "until Ctrl-C" if linger_s is None else f"for {linger_s:g} s (Ctrl-C stops sooner)"
+    print(f"serving the web viewer at {url} {how}", file=sys.stderr, flush=True)
+    try:
+        time.sleep(linger_s) if linger_s is not None else _sleep_forever()
+    except KeyboardInterrupt:
+        pass
+
+
+def _sleep_forever() -> None:
+    while True:
+        time.sleep(3600.0)
 
 
 def settings_of(config: cfg.FlightConfig) -> dict:
@@ -153,18 +259,3 @@ def settings_of(config: cfg.FlightConfig) -> dict:
         out[f.name] = list(value) if isinstance(value, tuple) else value
     out["control_dt_s"], out["fdm_dt_s"] = config.control_dt_s, config.fdm_dt_s
     return out
-
-
-@contextlib.contextmanager
-def _progress_bar(config: cfg.FlightConfig):
-    """A tqdm bar over the ticks; yields the per-tick callback (it redraws every 0.5 % of the run)."""
-    from tqdm import tqdm
-
-    step = max(1, config.n_ticks // 200)
-    with tqdm(total=config.n_ticks, unit="tick", unit_scale=True, desc=f"fly {config.plant}", leave=False,
-              mininterval=0.5, file=sys.stderr) as bar:
-        def update(k: int) -> None:
-            if (k + 1) % step == 0:
-                bar.update(step)
-
-        yield update

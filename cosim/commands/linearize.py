@@ -1,11 +1,17 @@
-"""`cosim linearize`: linearise the stand-in at trim (jsbsim.FGLinearization) and compare with the paper's Eq. (40)."""
+"""`cosim linearize`: linearise the stand-in at trim (jsbsim.FGLinearization) and compare with the paper's Eq. (40).
 
+The `--json` path is checked before JSBSim is loaded; a JSON that cannot be written at the end is named (exit 1).
+"""
+
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from cosim import paper_data
 from cosim.aircraft import KNOWN_AIRCRAFT
+from cosim.commands.outputs import Outputs, check_file
+from cosim.errors import UsageError
 from cosim.jsonio import write_json
 from cosim.slots import INPUT_SYMBOLS, STATE_NAMES
 
@@ -56,6 +62,10 @@ def _mode_lines(modes: dict) -> list[str]:
 
 
 def run(args) -> int:
+    if args.aircraft not in KNOWN_AIRCRAFT:
+        raise UsageError(f"--aircraft must be one of {', '.join(KNOWN_AIRCRAFT)}, got {args.aircraft!r}")
+    if args.json is not None:
+        check_file(args.json, "--json")
     from cosim.analysis.linearization import compare, linearize_at_trim
     from cosim.plants.fdm import JSBSimFDM
 
@@ -79,6 +89,11 @@ def run(args) -> int:
     lines.append(f"largest lon/lat coupling entry: {result['lon_lat_coupling_max_abs']:.2e}")
     lines.append(f"match with the paper: {'PASS' if result['pass'] else 'FAIL'}")
     print("\n".join(lines))
+    outputs = Outputs()
     if args.json is not None:
-        write_json(args.json, result, indent=1)
+        outputs.write("comparison (JSON)", "--json", args.json, lambda: write_json(args.json, result, indent=1))
+    print("\n".join(outputs.lines()))
+    if outputs.failed:
+        print(f"cosim linearize: could not write {'; '.join(outputs.failed)}", file=sys.stderr)
+        return 1
     return 0

@@ -1,4 +1,10 @@
-"""`cosim paper`: the paper's Tables 1-3 on its own linear plant, printed beside the paper's values."""
+"""`cosim paper`: the paper's Tables 1-3 on its own linear plant, printed beside the paper's values.
+
+The settings and the output paths are checked before any run. Ctrl-C stops the study: the runs already
+finished are kept, the tables (printed and in the JSON) average them and are marked partial, the
+figures are drawn if run 0 finished, and the exit code is 1. The JSON and the figures are written each
+on its own; what could not be written is named (exit 1).
+"""
 
 from __future__ import annotations
 
@@ -9,8 +15,11 @@ import time
 from pathlib import Path
 
 from cosim import config as cfg
+from cosim.commands.outputs import Outputs, check_file, check_folder
 from cosim.errors import UsageError
-from cosim.jsonio import write_json
+
+SEED_LIMIT = 2**63
+"""Seeds are whole numbers below this (numpy's and `FlightConfig`'s range); run i uses seed + i."""
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -23,54 +32,99 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plots", type=Path, default=None, metavar="DIR", help="Figures 2-7 of the first run")
 
 
+def _cell(value, fmt: str) -> str:
+    return "-" if value is None else format(value, fmt)
+
+
 def format_tables(study: dict) -> str:
-    paper = study["paper"]
-    lines = ["Table 1: average maximum steady-state error (last 10 s of 30 s)",
-             f"{'output':<12}{'paper':>10}{'ours':>12}{'ours, no noise':>16}"]
+    paper, done, runs = study["paper"], study["runs_done"], study["runs_requested"]
+    lines = []
+    if study["partial"]:
+        lines += [f"PARTIAL (interrupted): each table averages the runs that finished, of {runs} per row", ""]
+    counts = f" [{done['table1']}/{runs} runs, {done['table1_noise_free']}/{runs} without noise]" \
+        if study["partial"] else ""
+    lines += [f"Table 1: average maximum steady-state error (last 10 s of 30 s){counts}",
+              f"{'output':<12}{'paper':>10}{'ours':>12}{'ours, no noise':>16}"]
     for name, value in study["table1"].items():
-        lines.append(f"{name:<12}{paper['table1'][name]:>10.2e}{value:>12.2e}"
-                     f"{study['table1_noise_free'][name]:>16.2e}")
-    lines += ["", "Table 2: average RMS error", f"{'output':<12}{'paper':>10}{'ours':>12}"]
+        lines.append(f"{name:<12}{paper['table1'][name]:>10.2e}{_cell(value, '.2e'):>12}"
+                     f"{_cell(study['table1_noise_free'][name], '.2e'):>16}")
+    counts = f" [{done['table2']}/{runs} runs]" if study["partial"] else ""
+    lines += ["", f"Table 2: average RMS error{counts}", f"{'output':<12}{'paper':>10}{'ours':>12}"]
     for name, value in study["table2"].items():
-        lines.append(f"{name:<12}{paper['table2'][name]:>10.3f}{value:>12.2e}")
+        lines.append(f"{name:<12}{paper['table2'][name]:>10.3f}{_cell(value, '.2e'):>12}")
     lines += ["", "Table 3: mean squared error, K = 100 I, Lambda = 2 I",
-              f"{'controller':<12}{'beta':>6}{'paper':>10}{'ours':>12}"]
-    for row in study["table3"]:
-        lines.append(f"{row['controller']:<12}{row['beta']:>6g}{row['paper_mse']:>10.1e}{row['mse']:>12.2e}")
+              f"{'controller':<12}{'beta':>6}{'paper':>10}{'ours':>12}" + ("  runs" if study["partial"] else "")]
+    for row, n in zip(study["table3"], done["table3"]):
+        lines.append(f"{row['controller']:<12}{row['beta']:>6g}{row['paper_mse']:>10.1e}{_cell(row['mse'], '.2e'):>12}"
+                     + (f"  {n}/{runs}" if study["partial"] else ""))
     for failure in study["failed_runs"]:
         lines.append(f"failed run: {failure}")
     return "\n".join(lines)
 
 
-def run(args) -> int:
-    from tqdm import tqdm
-
-    from cosim.studies.paper_tables import job_count, run_study
-
+def check_arguments(args) -> None:
+    """Every setting and output path, before any run (`UsageError` naming the flag)."""
     if args.runs < 1:
         raise UsageError(f"--runs must be at least 1, got {args.runs}")
     if args.workers < 1:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    if not 0 <= args.seed <= SEED_LIMIT - args.runs:
+        raise UsageError(f"--seed must be a whole number from 0 to 2^63 - runs, got {args.seed}")
+    if args.json is not None:
+        check_file(args.json, "--json")
+    if args.plots is not None:
+        check_folder(args.plots, "--plots")
+
+
+def run(args) -> int:
+    from cosim.commands.progress import progress_bar
+    from cosim.studies.paper_tables import job_count, run_study
+
+    check_arguments(args)
     base = cfg.FlightConfig(plant="paper", control_rate_hz=args.control_rate_hz, fdm_rate_hz=args.fdm_rate_hz)
     total = job_count(args.runs)
     wall0 = time.perf_counter()
-    with tqdm(total=total, unit="run", desc="cosim paper", file=sys.stderr, leave=False) as bar:
+    with progress_bar(total, "run", "cosim paper", unit_scale=False) as bar:
         study = run_study(base, args.runs, args.seed, args.workers, progress=bar.update)
     wall_s = time.perf_counter() - wall0
     recording = study.pop("recording")
     study["settings"] = _settings(base, args, wall_s)
     print(format_tables(study))
-    print(f"\n{total} runs in {wall_s:.1f} s on {args.workers} worker(s); controller at "
+    finished = sum(w is not None for w in study["run_wall_s"])
+    print(f"\n{finished} of {total} runs in {wall_s:.1f} s on {args.workers} worker(s); controller at "
           f"{base.control_rate_hz:g} Hz, plant step {1e3 / base.fdm_rate_hz:g} ms")
-    if args.json:
-        write_json(args.json, study)
-        print(f"tables written to {args.json}")
-    if args.plots:
-        from cosim.analysis.plots import write_plots
+    outputs = _write_outputs(args, base, study, recording)
+    print("\n".join(outputs.lines()))
+    if study["partial"]:
+        print(f"cosim paper: interrupted (Ctrl-C) after {finished} of {total} runs; the tables are partial",
+              file=sys.stderr)
+    if outputs.failed:
+        print(f"cosim paper: could not write {'; '.join(outputs.failed)}; the other outputs were written",
+              file=sys.stderr)
+    return 1 if study["failed_runs"] or study["partial"] or outputs.failed else 0
 
-        paths = write_plots(recording, args.plots, title="paper plant, run 0")
-        print(f"figures written to {args.plots}/ ({', '.join(p.name for p in paths)})")
-    return 1 if study["failed_runs"] else 0
+
+def _write_outputs(args, base: cfg.FlightConfig, study: dict, recording) -> Outputs:
+    from cosim.jsonio import write_json
+
+    outputs = Outputs()
+    if args.json is not None:
+        outputs.write("tables (JSON)" + (", partial" if study["partial"] else ""), "--json", args.json,
+                      lambda: write_json(args.json, study))
+    if args.plots is not None:
+        if recording is None:
+            outputs.fail("--plots", args.plots, "no figures: run 0, which they show, did not finish")
+        else:
+            from cosim.analysis.plots import run_title, write_plots
+            from cosim.studies.paper_tables import DURATION_S, STEADY_WINDOW_S, run_config
+
+            files = write_plots(recording, args.plots, title="run 0: " + run_title(run_config(base, 0, args.seed)),
+                                steady_window_s=(DURATION_S - STEADY_WINDOW_S, DURATION_S))
+            if files.written:
+                outputs.add("figures", f"{args.plots}/ ({', '.join(p.name for p in files.written)})")
+            for path, why in files.failed:
+                outputs.fail("--plots", path, why)
+    return outputs
 
 
 def _settings(base: cfg.FlightConfig, args, wall_s: float) -> dict:

@@ -1,20 +1,38 @@
 """Where the rerun sink logs each signal, how each series is drawn, and how the viewer lays them out.
 
-Entity tree (all series on the `sim_time` timeline, a duration in seconds = `Tick.t_s`):
-- `outputs/{q,v,p,r}`: two series each, `[y, y_ref]`.
-- `errors`: four series `[e_q, e_v, e_p, e_r]`.
-- `inputs/{elevator,thrust,aileron,rudder}`: four series `[applied, commanded, min, max]`, paper input
-  units (deg, N, deg, deg), perturbations from trim.
-- `adaptation/K`, `adaptation/beta`: four series each, one per output channel; `adaptation/phi_norm`.
-- `environment/{gust_mps, alpha_deg, airspeed_mps, altitude_m}` (`gust_mps`: the gust's magnitude).
+Entity tree (all series on the `sim_time` timeline, a duration in seconds = `Tick.t_s`). Angles are shown
+in degrees (alpha, sideslip, bank, pitch, heading, like the inputs), rates in rad/s, speeds in m/s:
+- `outputs/{q,v,p,r}`: three series each, `[y, y_ref, y_meas]`: the true output, the reference model's
+  output, and the noisy measurement the controller sees.
+- `errors`: four series `[e_q, e_v, e_p, e_r]`, e = y - y_ref on the true outputs.
+- `inputs/{elevator,thrust,aileron,rudder}`: `[applied, commanded]` and the limits `min`, `max` where the
+  plant has them, paper input units (deg, N, deg, deg), perturbations from trim.
+- `inputs/saturated`: four series, 1 while that input is clipped at a limit, else 0.
+- `adaptation/K`, `adaptation/beta`, `adaptation/Lambda`: four series each, one per output channel;
+  `adaptation/Gamma`; `adaptation/phi_norm` (|phi_hat|). Lambda and Gamma are constant between gain
+  changes: their values at t = 0 are logged at the start, the whole series at the end (a point at the
+  start, two at each accepted change: the tick before and the tick from which it applies, one at the end).
+- `attitude/{bank_deg, pitch_deg, heading_deg, alpha_deg, sideslip_deg}`; the heading is drawn without
+  jumps at 0/360 (`cosim.geodesy.continuous_heading_deg`), starting within 180 deg of north.
+- `environment/gust_ned_mps`, `environment/wind_ned_mps`: three series `[north, east, down]` each, the
+  1-cos gust and the total wind the plant applied (gust and turbulence); `environment/airspeed_mps`,
+  `environment/altitude_m`.
 - `world`: NED frame (x north, y east, z down; `ViewCoordinates.RIGHT_HAND_Z_DOWN`), metres from home.
-  `world/aircraft` carries the body-to-NED `Transform3D` (body axes FRD); `world/aircraft/shape` holds
-  boxes for fuselage, wing and tail; `world/path` holds the flown path as one line strip per chunk.
-- `events`: text log (run start, gain changes, outcome).
+  `world/aircraft` is the aircraft's position (a translation: a frame parallel to NED that moves with
+  it), `world/aircraft/attitude` its body-to-NED rotation (body axes FRD). Under that, `body` is the
+  aircraft at true size (2 m span; left wing red, right wing green, fin orange) and `marker` the same
+  shape `MARKER_SCALE` times larger. `world/path` holds the flown path, one line strip per chunk.
+- `events`: text log (run start, gain changes, outcome); `summary`: the end-of-run summary (text).
+
+Layout (`build_blueprint`): tabs of plots on the left, one function per tab (`TABS`); on the right a 3D
+view that follows the aircraft at true size (its origin is `world/aircraft`, so the eye moves with the
+aircraft while the grid stays level and the attitude can be read) with the last `TRAIL_S` of path, a 3D
+view of the whole path with the enlarged marker, and the event log.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
@@ -27,106 +45,178 @@ INPUT_LABELS = tuple((s.symbol, s.unit) for s in INPUTS)
 OUTPUT_PATHS = tuple(f"outputs/{name}" for name, _ in OUTPUT_LABELS)
 INPUT_PATHS = tuple(f"inputs/{name}" for name, _ in INPUT_LABELS)
 ERRORS_PATH = "errors"
+SATURATED_PATH = "inputs/saturated"
 GAIN_K_PATH = "adaptation/K"
 GAIN_BETA_PATH = "adaptation/beta"
+GAIN_LAMBDA_PATH = "adaptation/Lambda"
+GAIN_GAMMA_PATH = "adaptation/Gamma"
 PHI_NORM_PATH = "adaptation/phi_norm"
-ENVIRONMENT_PATHS = (
-    "environment/gust_mps",
-    "environment/alpha_deg",
-    "environment/airspeed_mps",
-    "environment/altitude_m",
+ATTITUDE_PATHS = (
+    "attitude/bank_deg",
+    "attitude/pitch_deg",
+    "attitude/heading_deg",
+    "attitude/alpha_deg",
+    "attitude/sideslip_deg",
 )
-"""One plot each, in the column order of the sink's environment buffer."""
-ENVIRONMENT_TITLES = ("gust |w| [m/s]", "alpha [deg]", "airspeed [m/s]", "altitude [m]")
+"""One plot each, in the column order of the sink's attitude buffer."""
+ATTITUDE_TITLES = ("bank phi [deg]", "pitch theta [deg]", "heading psi [deg], 0 = north", "angle of attack alpha [deg]",
+                   "sideslip beta [deg]")
+GUST_PATH = "environment/gust_ned_mps"
+WIND_PATH = "environment/wind_ned_mps"
+ENVIRONMENT_PATHS = (GUST_PATH, WIND_PATH, "environment/airspeed_mps", "environment/altitude_m")
+"""One plot each, in the order the sink sends them."""
+ENVIRONMENT_TITLES = ("1-cos gust, NED [m/s]", "wind applied (gust + turbulence), NED [m/s]", "airspeed [m/s]",
+                      "altitude [m]")
 WORLD_PATH = "world"
 AIRCRAFT_PATH = "world/aircraft"
+ATTITUDE_FRAME_PATH = "world/aircraft/attitude"
+BODY_PATH = "world/aircraft/attitude/body"
+MARKER_PATH = "world/aircraft/attitude/marker"
 FLIGHT_PATH_PATH = "world/path"
 EVENTS_PATH = "events"
+SUMMARY_PATH = "summary"
 
-AIRCRAFT_DRAW_SCALE = 4.0
-"""The aircraft is drawn this many times its size so that it stays visible along a path of kilometres."""
+MARKER_SCALE = 25.0
+"""The whole-path view draws the aircraft this many times its size: 50 m of span along kilometres of path."""
+TRAIL_S = 10.0
+"""Seconds of flown path the following view shows behind the aircraft."""
+FOLLOW_EYE_OFFSET_M = (-5.0, -2.5, -1.5)
+"""Where the following view's eye starts, from the aircraft, NED metres: south, west and above it (behind
+and to the left, for the northbound start of the default flight)."""
 
-_BLUE, _ORANGE, _GREY, _RED = (31, 119, 180), (255, 127, 14), (150, 150, 150), (214, 39, 40)
-_CHANNEL_COLORS = [_BLUE, _ORANGE, (44, 160, 44), (148, 103, 189)]
+_BLUE, _ORANGE, _GREEN, _GREY, _RED = (31, 119, 180), (255, 127, 14), (44, 160, 44), (150, 150, 150), (214, 39, 40)
+_PURPLE = (148, 103, 189)
+_CHANNEL_COLORS = [_BLUE, _ORANGE, _GREEN, _PURPLE]
+_NED_COLORS = [_RED, _GREEN, _BLUE]
+
+# The aircraft in body axes FRD (x forward, y right wing, z down), metres, at the stand-in's size
+# (2.0 m span, 0.40 m chord): fuselage, left wing, right wing, tailplane, fin.
+_SHAPE_CENTERS = [[0.0, 0.0, 0.0], [0.05, -0.5, 0.0], [0.05, 0.5, 0.0], [-0.62, 0.0, 0.0], [-0.62, 0.0, -0.14]]
+_SHAPE_HALF_SIZES = [[0.70, 0.07, 0.07], [0.20, 0.5, 0.015], [0.20, 0.5, 0.015], [0.09, 0.32, 0.01],
+                     [0.09, 0.01, 0.14]]
+_SHAPE_COLORS = [(220, 220, 230), _RED, _GREEN, _BLUE, _ORANGE]
 
 
-def log_static_styles(rec: rr.RecordingStream) -> None:
+def input_series(name: str, has_min: bool, has_max: bool) -> list[str]:
+    """Series names of one input entity, in the order the sink sends them."""
+    return [f"{name} applied", f"{name} commanded"] + ["min"] * has_min + ["max"] * has_max
+
+
+def log_static_styles(rec: rr.RecordingStream, u_min: np.ndarray, u_max: np.ndarray) -> None:
     """Series names and colours, the world frame convention and the aircraft's shape (all static)."""
     for (name, _), path in zip(OUTPUT_LABELS, OUTPUT_PATHS):
-        lines = rr.SeriesLines(names=[name, f"{name}_ref"], colors=[_BLUE, _ORANGE], widths=[2.0, 1.5])
+        lines = rr.SeriesLines(names=[name, f"{name}_ref", f"{name}_meas"], colors=[_BLUE, _ORANGE, _GREY],
+                               widths=[2.0, 1.5, 0.5])
         rec.log(path, lines, static=True)
     channels = [name for name, _ in OUTPUT_LABELS]
     rec.log(ERRORS_PATH, rr.SeriesLines(names=[f"e_{c}" for c in channels], colors=_CHANNEL_COLORS), static=True)
-    for (name, _), path in zip(INPUT_LABELS, INPUT_PATHS):
-        rec.log(
-            path,
-            rr.SeriesLines(
-                names=[f"{name} applied", f"{name} commanded", "min", "max"],
-                colors=[_BLUE, _ORANGE, _RED, _RED],
-                widths=[2.0, 1.0, 1.0, 1.0],
-            ),
-            static=True,
-        )
-    for path, gain in ((GAIN_K_PATH, "K"), (GAIN_BETA_PATH, "beta")):
+    for i, ((name, _), path) in enumerate(zip(INPUT_LABELS, INPUT_PATHS)):
+        has_min, has_max = bool(np.isfinite(u_min[i])), bool(np.isfinite(u_max[i]))
+        rec.log(path, rr.SeriesLines(names=input_series(name, has_min, has_max),
+                                     colors=[_BLUE, _ORANGE] + [_RED] * (has_min + has_max),
+                                     widths=[2.0, 1.0] + [1.0] * (has_min + has_max)), static=True)
+    rec.log(SATURATED_PATH, rr.SeriesLines(names=[name for name, _ in INPUT_LABELS], colors=_CHANNEL_COLORS),
+            static=True)
+    for path, gain in ((GAIN_K_PATH, "K"), (GAIN_BETA_PATH, "beta"), (GAIN_LAMBDA_PATH, "Lambda")):
         rec.log(path, rr.SeriesLines(names=[f"{gain}_{c}" for c in channels], colors=_CHANNEL_COLORS), static=True)
+    rec.log(GAIN_GAMMA_PATH, rr.SeriesLines(names=["Gamma"]), static=True)
     rec.log(PHI_NORM_PATH, rr.SeriesLines(names=["|phi_hat|"]), static=True)
-    for path, title in zip(ENVIRONMENT_PATHS, ENVIRONMENT_TITLES):
+    for path, title in zip(ATTITUDE_PATHS, ATTITUDE_TITLES):
         rec.log(path, rr.SeriesLines(names=[title]), static=True)
-    rec.log(WORLD_PATH, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
-    rec.log(f"{AIRCRAFT_PATH}/shape", rr.Transform3D(scale=AIRCRAFT_DRAW_SCALE), static=True)
-    # Body axes FRD (x forward, y right wing, z down), metres: fuselage, wing, tailplane, fin.
-    rec.log(
-        f"{AIRCRAFT_PATH}/shape",
-        rr.Boxes3D(
-            centers=[[0.0, 0.0, 0.0], [0.4, 0.0, 0.0], [-3.4, 0.0, 0.0], [-3.4, 0.0, -0.7]],
-            half_sizes=[[4.0, 0.45, 0.45], [0.8, 5.5, 0.06], [0.4, 1.8, 0.04], [0.4, 0.04, 0.7]],
-            colors=[(220, 220, 230), _BLUE, _BLUE, _ORANGE],
-            fill_mode="solid",
-        ),
-        static=True,
-    )
+    for path in (GUST_PATH, WIND_PATH):
+        rec.log(path, rr.SeriesLines(names=["north", "east", "down"], colors=_NED_COLORS), static=True)
+    for path, title in zip(ENVIRONMENT_PATHS[2:], ENVIRONMENT_TITLES[2:]):
+        rec.log(path, rr.SeriesLines(names=[title]), static=True)
+    _log_world(rec)
+
+
+def _log_world(rec: rr.RecordingStream) -> None:
+    for frame in (WORLD_PATH, AIRCRAFT_PATH):  # both origins of 3D views: up is -z
+        rec.log(frame, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
+    shape = rr.Boxes3D(centers=_SHAPE_CENTERS, half_sizes=_SHAPE_HALF_SIZES, colors=_SHAPE_COLORS, fill_mode="solid")
+    rec.log(BODY_PATH, shape, static=True)
+    rec.log(MARKER_PATH, rr.Transform3D(scale=MARKER_SCALE), shape, static=True)
     path_style = rr.LineStrips3D.from_fields(colors=[_ORANGE], radii=[rr.Radius.ui_points(1.5)])
     rec.log(FLIGHT_PATH_PATH, path_style, static=True)
 
 
-def build_blueprint() -> rrb.Blueprint:
-    """Tabs of plots on the left (tracking, inputs, gains, environment); the 3D pose and the event log on the right."""
-    tracking = rrb.Vertical(
-        rrb.Grid(
-            *(
-                rrb.TimeSeriesView(origin=path, name=f"{name} vs {name}_ref [{unit}]")
-                for (name, unit), path in zip(OUTPUT_LABELS, OUTPUT_PATHS)
-            )
-        ),
-        rrb.TimeSeriesView(origin=ERRORS_PATH, name="tracking errors e = y - y_ref"),
-        row_shares=[3.0, 1.0],
-        name="Tracking",
-    )
-    inputs = rrb.Grid(
-        *(
-            rrb.TimeSeriesView(origin=path, name=f"{name} [{unit}] with limits")
-            for (name, unit), path in zip(INPUT_LABELS, INPUT_PATHS)
-        ),
-        name="Inputs",
-    )
-    adaptation = rrb.Vertical(
+def _grid_over_one(plots, wide: rrb.View, name: str) -> rrb.Container:
+    """Plots in a two-column grid over one wide plot."""
+    return rrb.Vertical(rrb.Grid(*plots, grid_columns=2), wide, row_shares=[3.0, 1.0], name=name)
+
+
+def tracking_tab() -> rrb.Container:
+    outputs = (rrb.TimeSeriesView(origin=path, name=f"{name}, {name}_ref, {name}_meas [{unit}]")
+               for (name, unit), path in zip(OUTPUT_LABELS, OUTPUT_PATHS))
+    return _grid_over_one(outputs, rrb.TimeSeriesView(origin=ERRORS_PATH, name="tracking errors e = y - y_ref"),
+                          "Tracking")
+
+
+def inputs_tab() -> rrb.Container:
+    inputs = (rrb.TimeSeriesView(origin=path, name=f"{name} [{unit}], applied and commanded")
+              for (name, unit), path in zip(INPUT_LABELS, INPUT_PATHS))
+    return _grid_over_one(inputs, rrb.TimeSeriesView(origin=SATURATED_PATH, name="saturated (1 = clipped at a limit)"),
+                          "Inputs")
+
+
+def adaptation_tab() -> rrb.Container:
+    return rrb.Grid(
         rrb.TimeSeriesView(origin=GAIN_K_PATH, name="K"),
         rrb.TimeSeriesView(origin=GAIN_BETA_PATH, name="beta"),
+        rrb.TimeSeriesView(origin=GAIN_LAMBDA_PATH, name="Lambda"),
+        rrb.TimeSeriesView(origin=GAIN_GAMMA_PATH, name="Gamma"),
         rrb.TimeSeriesView(origin=PHI_NORM_PATH, name="|phi_hat|"),
         name="Gains & adaptation",
     )
-    environment = rrb.Grid(
-        *(rrb.TimeSeriesView(origin=path, name=title) for path, title in zip(ENVIRONMENT_PATHS, ENVIRONMENT_TITLES)),
-        name="Environment",
-    )
-    whole_past = rrb.VisibleTimeRange(
-        TIMELINE, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()
-    )
-    pose = rrb.Spatial3DView(origin=WORLD_PATH, name="pose and path (NED)", time_ranges=whole_past)
+
+
+def attitude_tab() -> rrb.Container:
+    return rrb.Grid(*(rrb.TimeSeriesView(origin=p, name=t) for p, t in zip(ATTITUDE_PATHS, ATTITUDE_TITLES)),
+                    name="Attitude")
+
+
+def environment_tab() -> rrb.Container:
+    return rrb.Grid(*(rrb.TimeSeriesView(origin=p, name=t) for p, t in zip(ENVIRONMENT_PATHS, ENVIRONMENT_TITLES)),
+                    name="Environment")
+
+
+def summary_tab() -> rrb.View:
+    return rrb.TextDocumentView(origin=SUMMARY_PATH, name="Summary")
+
+
+TABS = (tracking_tab, inputs_tab, adaptation_tab, attitude_tab, environment_tab, summary_tab)
+"""The plot tabs, left to right: add a tab by adding its function here."""
+
+
+def follow_view() -> rrb.View:
+    """The aircraft at true size, the eye tracking it, with the last `TRAIL_S` of path."""
+    trail = rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.cursor_relative(seconds=-TRAIL_S),
+                                 end=rrb.TimeRangeBoundary.cursor_relative())
+    return rrb.Spatial3DView(
+        origin=AIRCRAFT_PATH, name="following the aircraft (true size)",
+        contents=["+ $origin/**", f"+ /{FLIGHT_PATH_PATH}", f"- /{MARKER_PATH}"],
+        eye_controls=rrb.EyeControls3D(kind=rrb.Eye3DKind.Orbital, position=FOLLOW_EYE_OFFSET_M,
+                                       look_target=(0.0, 0.0, 0.0)),
+        time_ranges=trail)
+
+
+def path_view() -> rrb.View:
+    """The whole path flown so far, the aircraft drawn `MARKER_SCALE` times its size."""
+    whole_past = rrb.VisibleTimeRange(TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
+                                      end=rrb.TimeRangeBoundary.cursor_relative())
+    return rrb.Spatial3DView(origin=WORLD_PATH, name=f"whole path (aircraft drawn x{MARKER_SCALE:g})",
+                             contents=["+ $origin/**", f"- /{BODY_PATH}"], time_ranges=whole_past)
+
+
+def build_blueprint() -> rrb.Blueprint:
+    """The tabs (`TABS`) on the left; the following view, the whole-path view and the event log on the right."""
     return rrb.Blueprint(
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
         rrb.Horizontal(
-            rrb.Tabs(tracking, inputs, adaptation, environment),
-            rrb.Vertical(pose, rrb.TextLogView(origin=EVENTS_PATH, name="events"), row_shares=[3.0, 1.0]),
+            rrb.Tabs(*(tab() for tab in TABS)),
+            rrb.Vertical(follow_view(), path_view(), rrb.TextLogView(origin=EVENTS_PATH, name="events"),
+                         row_shares=[3.0, 2.0, 1.0]),
             column_shares=[3.0, 2.0],
         ),
     )

@@ -1,7 +1,25 @@
-"""The rerun observer of the co-sim loop: live plots and a 3D pose, or a `.rrd` file.
+"""The rerun observer of the co-sim loop: live plots and a 3D pose for a viewer, or a `.rrd` file.
 
-`--rerun` takes `spawn`, `connect[=URL]`, `save=PATH` or `off` (`parse_rerun_target`); without it,
-`default_rerun_target` spawns a viewer when a display and a viewer binary exist, else saves `flight.rrd`.
+`--rerun` takes `spawn`, `connect[=URL]`, `serve[=PORT]`, `save=PATH` or `off` (`parse_rerun_target`);
+without it, `default_rerun_target` spawns a viewer when a display and a viewer binary exist, else saves
+`flight.rrd`. Every server binds 127.0.0.1:
+- `spawn` starts the native viewer (`rerun --bind 127.0.0.1 --port 9876`) unless one already listens
+  there, and gives up at once when the viewer process exits (no display, no usable GPU) or after
+  `VIEWER_START_TIMEOUT_S`.
+- `serve[=PORT]` keeps the data in this process, in a rerun gRPC server on 127.0.0.1:PORT+1
+  (`rr.GrpcServerSink`), and serves the web viewer on 127.0.0.1:PORT (default 9090) from a
+  `rerun --serve-web --bind 127.0.0.1` child pointed at it. `rr.serve_grpc` and `rr.serve_web_viewer`
+  would bind 0.0.0.0 and take no address, hence this pair. The page is `web_url`; the data stay there
+  until `close()`.
+- A viewer that cannot be reached (`spawn`, `connect`) is replaced by a recording to `flight.rrd`, with one
+  warning line naming `--rerun save=PATH`: the run's data are never dropped for want of a viewer. A viewer
+  that was reached is also teed to a temporary file; if it goes away during the run (its window could not
+  open after all, or it was closed), the flush at the end fails, and that file becomes `flight.rrd`, with
+  one warning line. Otherwise the file is removed.
+
+`open()` connects (the CLI calls it before flying, so a viewer's start-up is not timed as flight);
+`on_start` opens if that has not happened. `on_end` sends what is buffered and the outcome and flushes;
+`log_summary(text)` adds the summary document; `close()` ends the stream and stops the web viewer.
 
 Chunking: `on_tick` only copies the tick into preallocated numpy buffers. When a chunk is full (and at
 `on_end`) the buffers go out with one `send_columns` call per entity (`SENDS_PER_CHUNK`, see
@@ -13,66 +31,100 @@ a run as fast as possible (each `send_columns` costs ~0.1 ms, so big chunks keep
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
-import shlex
+import re
 import shutil
+import signal
 import socket
+import subprocess
 import sys
-from collections.abc import Mapping
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
-from urllib.parse import urlsplit
+from urllib.parse import quote, urlsplit
 
 import numpy as np
 import rerun as rr
 
-from cosim.errors import UsageError
-from cosim.observer import Outcome, RunInfo, Tick
+from cosim.errors import SimulationError, UsageError
+from cosim.geodesy import continuous_heading_deg
+from cosim.observer import GainChange, Outcome, RunInfo, Tick
 from cosim.sinks import rerun_blueprint as layout
 
-DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
+LOOPBACK = "127.0.0.1"
+DEFAULT_URL = f"rerun+http://{LOOPBACK}:9876/proxy"
 DEFAULT_SAVE_PATH = Path("flight.rrd")
-RERUN_HELP = f"spawn | connect[=URL] (default {DEFAULT_URL}) | save=PATH | off"
+DEFAULT_WEB_PORT = 9090
+RERUN_HELP = f"spawn | connect[=URL] (default {DEFAULT_URL}) | serve[=PORT] (default {DEFAULT_WEB_PORT}) | save=PATH | off"
 LIVE_CHUNK_S = 0.25
 """Sim time buffered between two sends in a real-time run [s]."""
 BATCH_CHUNK_TICKS = 512
 """Least number of ticks buffered between two sends in a run as fast as possible."""
-SENDS_PER_CHUNK = len(layout.OUTPUT_PATHS) + len(layout.INPUT_PATHS) + len(layout.ENVIRONMENT_PATHS) + 5
-"""`send_columns` calls per chunk: outputs, inputs, environment, errors, K, beta, |phi_hat|, pose."""
+SENDS_PER_CHUNK = (len(layout.OUTPUT_PATHS) + len(layout.INPUT_PATHS) + len(layout.ATTITUDE_PATHS)
+                   + len(layout.ENVIRONMENT_PATHS) + 7)
+"""`send_columns` calls per chunk: outputs, inputs, attitude, environment, and errors, saturation, K, beta,
+|phi_hat|, the aircraft's position and its rotation."""
 POSE_RATE_HZ = 25.0
 """Rate of the logged 3D pose [Hz]; every tick is kept for the plots."""
 CONNECT_TIMEOUT_S = 0.3
 """TCP probe of a viewer's gRPC port before connecting to it [s]."""
+VIEWER_START_TIMEOUT_S = 10.0
+"""Longest wait for a started viewer or web server to open its port [s] (a cold start takes 1-3 s)."""
+VIEWER_SURVIVE_S = 1.0
+"""A started process must still run this long after opening its port [s]: the native viewer opens its port
+before its window, and without a display it exits a few milliseconds later."""
 GRPC_FLUSH_TIMEOUT_S = 2.0
-"""Longest wait at `on_end` for a live viewer to take the last data [s]."""
+"""Longest wait at `on_end` and `close` for a live viewer to take the last data [s]."""
 _OUTCOME_LEVELS = {"completed": rr.TextLogLevel.INFO, "diverged": rr.TextLogLevel.ERROR}
 
 
 @dataclass(frozen=True)
 class RerunTarget:
-    """Where the recording goes: `kind` is 'spawn', 'connect' (to `url`), 'save' (to `path`) or 'off'."""
+    """Where the recording goes: `kind` is 'spawn', 'connect' (to `url`), 'serve' (web viewer on `port`),
+    'save' (to `path`) or 'off'."""
 
-    kind: Literal["spawn", "connect", "save", "off"]
+    kind: Literal["spawn", "connect", "serve", "save", "off"]
     url: str = DEFAULT_URL
     path: Path = DEFAULT_SAVE_PATH
+    port: int = DEFAULT_WEB_PORT
+
+    @property
+    def grpc_port(self) -> int:
+        """`serve`: the port of the data server the web page reads from, `port + 1`."""
+        return self.port + 1
 
 
 def parse_rerun_target(text: str) -> RerunTarget:
-    """Parse the `--rerun` option: `spawn`, `connect`, `connect=URL`, `save=PATH` or `off`."""
+    """Parse the `--rerun` option: `spawn`, `connect`, `connect=URL`, `serve`, `serve=PORT`, `save=PATH`, `off`."""
     kind, sep, value = text.strip().partition("=")
-    if kind in ("spawn", "off") and not sep:
+    if kind in ("spawn", "off", "serve", "connect") and not sep:
         return RerunTarget(kind)
     if kind == "connect":
-        if not sep:
-            return RerunTarget("connect")
         parts = urlsplit(value)
         if parts.scheme in ("rerun", "rerun+http", "rerun+https") and parts.hostname and _port_of(value) is not None:
             return RerunTarget("connect", url=value)
+    if kind == "serve" and value.isdigit() and 1 <= int(value) <= 65534:
+        return RerunTarget("serve", port=int(value))
     if kind == "save" and value:
         return RerunTarget("save", path=Path(value))
-    raise UsageError(f"--rerun must be one of: {RERUN_HELP}, where URL is rerun+http://HOST:PORT/proxy; got {text!r}")
+    raise UsageError(f"--rerun must be one of: {RERUN_HELP}, where URL is rerun+http://HOST:PORT/proxy and PORT "
+                     f"1-65534; got {text!r}")
+
+
+def check_serve_ports(target: RerunTarget) -> None:
+    """A `UsageError` unless the web and data ports of a `serve` target are free on 127.0.0.1."""
+    for port in (target.port, target.grpc_port):
+        with socket.socket() as probe:
+            try:
+                probe.bind((LOOPBACK, port))
+            except OSError as exc:
+                raise UsageError(f"--rerun serve={target.port} needs ports {target.port} and {target.grpc_port} "
+                                 f"on {LOOPBACK}; {port}: {exc.strerror}") from None
 
 
 def default_rerun_target(environ: Mapping[str, str]) -> RerunTarget:
@@ -103,13 +155,17 @@ def _port_of(url: str) -> int | None:
         return None
 
 
-def _reachable(url: str) -> bool:
-    """True when a TCP connection to the URL's host and port opens within `CONNECT_TIMEOUT_S`."""
+def _reachable(host: str, port: int, timeout_s: float = CONNECT_TIMEOUT_S) -> bool:
+    """True when a TCP connection to `host:port` opens within `timeout_s`."""
     try:
-        with socket.create_connection((urlsplit(url).hostname, _port_of(url)), timeout=CONNECT_TIMEOUT_S):
+        with socket.create_connection((host, port), timeout=timeout_s):
             return True
     except OSError:
         return False
+
+
+def _url_reachable(url: str) -> bool:
+    return _reachable(urlsplit(url).hostname, _port_of(url))
 
 
 def _warn(message: str) -> None:
@@ -132,21 +188,52 @@ def quaternions_xyzw(roll_rad: np.ndarray, pitch_rad: np.ndarray, yaw_rad: np.nd
     )
 
 
+def step_history(initial: Mapping[str, float], changes: Sequence[GainChange], names: Sequence[str],
+                 last_k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Ticks `(n,)` and values `(n, len(names))` drawing gains that are constant between changes as steps:
+    tick 0, then for each accepted change of one of `names` at tick k (in force from k) the ticks k - 1 (old
+    values) and k (new), then `last_k`."""
+    current = {name: float(initial[name]) for name in names}
+    ticks, rows = [0], [[current[n] for n in names]]
+    for change in changes:
+        if change.outcome != "accepted" or change.name not in current:
+            continue
+        if change.k > ticks[-1]:
+            if change.k - 1 > ticks[-1]:
+                ticks.append(change.k - 1)
+                rows.append(list(rows[-1]))
+            ticks.append(change.k)
+            rows.append(list(rows[-1]))
+        current[change.name] = change.after
+        rows[-1] = [current[n] for n in names]
+    if last_k > ticks[-1]:
+        ticks.append(last_k)
+        rows.append(list(rows[-1]))
+    return np.array(ticks), np.array(rows)
+
+
 class _TickBuffer:
     """Preallocated rows of one chunk. Slots follow `cosim.observer`; `inputs[:, :, 2:]` hold the constant limits."""
 
     def __init__(self, n_rows: int, n_pose_rows: int, u_min: np.ndarray, u_max: np.ndarray) -> None:
         self.n = 0
         self.t_s = np.zeros(n_rows)
-        self.outputs = np.zeros((n_rows, 4, 2))  # [channel, (y, y_ref)]
+        self.outputs = np.zeros((n_rows, 4, 3))  # [channel, (y, y_ref, y_meas)]
         self.e = np.zeros((n_rows, 4))
         self.inputs = np.zeros((n_rows, 4, 4))  # [input, (applied, commanded, min, max)]
         self.inputs[:, :, 2] = u_min
         self.inputs[:, :, 3] = u_max
+        self.input_columns = [[0, 1] + [2] * bool(np.isfinite(lo)) + [3] * bool(np.isfinite(hi))
+                              for lo, hi in zip(u_min, u_max)]
+        """Per input, the columns sent: applied, commanded, and the limits that exist."""
+        self.saturated = np.zeros((n_rows, 4))
         self.K = np.zeros((n_rows, 4))
         self.beta = np.zeros((n_rows, 4))
         self.phi_norm = np.zeros(n_rows)
-        self.environment = np.zeros((n_rows, 4))  # [gust_mps, alpha_rad, airspeed_mps, altitude_m]
+        self.attitude = np.zeros((n_rows, 5))  # [roll, pitch, yaw, alpha, beta] rad
+        self.gust = np.zeros((n_rows, 3))  # NED m/s
+        self.wind = np.zeros((n_rows, 3))  # NED m/s
+        self.flight = np.zeros((n_rows, 2))  # [airspeed_mps, altitude_m]
         self.n_pose = 0
         self.pose_t_s = np.zeros(n_pose_rows)
         self.position_ned_m = np.zeros((n_pose_rows, 3))
@@ -158,20 +245,123 @@ class _TickBuffer:
 
 
 class RerunSink:
-    """Observer that streams a run to a rerun viewer or file; a no-op when the target is off or unreachable."""
+    """Observer that streams a run to a rerun viewer, a web viewer or a file; a no-op when the target is off.
+
+    After `open()`: `where` says where the data go (a file, a viewer URL, the web page), `saved_to` is
+    the `.rrd` path when the data go to a file, `live` is True when a viewer takes them as they come,
+    `web_url` is the page of a `serve` target.
+    """
 
     def __init__(self, target: RerunTarget, application_id: str = "cosim") -> None:
         self.target = target
         self.application_id = application_id
+        self.where = "nowhere (--rerun off)"
+        self.saved_to: Path | None = None
+        self.live = False
+        self.web_url: str | None = None
+        self._opened = False
+        self._backup: Path | None = None
+        self._viewer_lost = False
         self._rec: rr.RecordingStream | None = None
+        self._web: subprocess.Popen | None = None
         self._buf: _TickBuffer | None = None
         self._pose_every = 1
         self._control_dt_s = 0.0
         self._last_point: np.ndarray | None = None
+        self._last_heading_deg: float | None = None
+        self._step_gains: dict[str, float] = {}
 
+    # --- opening -----------------------------------------------------------------------------------
+    def open(self) -> None:
+        """Connect to the target (once). A viewer that cannot be reached is replaced by `flight.rrd`."""
+        if self._opened:
+            return
+        self._opened = True
+        kind = self.target.kind
+        if kind == "off":
+            return
+        rec = rr.RecordingStream(self.application_id)
+        blueprint = layout.build_blueprint()
+        if kind == "save":
+            self._save(rec, self.target.path, blueprint)
+        elif kind == "serve":
+            self._serve(rec, blueprint)
+        else:
+            problem = self._viewer_problem()
+            if problem:
+                self._fall_back_to_file(rec, blueprint, problem)
+            else:
+                self._connect(rec, blueprint)
+        self._rec = rec if (self.saved_to is not None or self.live) else None
+
+    def _viewer_url(self) -> str:
+        return DEFAULT_URL if self.target.kind == "spawn" else self.target.url
+
+    def _viewer_problem(self) -> str:
+        """'' when a viewer listens at the target's URL (starting one for `spawn`), else why not."""
+        url = self._viewer_url()
+        if _url_reachable(url):
+            return ""
+        if self.target.kind == "connect":
+            return f"no rerun viewer reachable at {url}"
+        viewer = find_viewer()
+        if viewer is None:
+            return "no rerun viewer binary found"
+        if not has_display(os.environ):
+            return "no display for the rerun viewer"
+        return _start_and_wait([str(viewer), "--bind", LOOPBACK, "--port", str(_port_of(url)), "--expect-data-soon"],
+                               _port_of(url))[1]
+
+    def _connect(self, rec: rr.RecordingStream, blueprint) -> None:
+        """Stream to the viewer, and tee to a temporary file in case it goes away."""
+        handle, name = tempfile.mkstemp(prefix="cosim-", suffix=".rrd")
+        os.close(handle)
+        self._backup = Path(name)
+        rec.set_sinks(rr.GrpcSink(self._viewer_url()), rr.FileSink(self._backup), default_blueprint=blueprint)
+        self.where, self.live = f"the rerun viewer at {self._viewer_url()}", True
+
+    def _lost_viewer(self, exc: RuntimeError) -> None:
+        """The viewer stopped taking data: say so once; `close` turns the tee into `flight.rrd`."""
+        if not self._viewer_lost:
+            self._viewer_lost, self.live = True, False
+            self.where, self.saved_to = f"the recording {DEFAULT_SAVE_PATH}", DEFAULT_SAVE_PATH
+            first = str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__
+            _warn(f"the rerun viewer stopped taking data ({first}); the whole run is recorded to "
+                  f"{DEFAULT_SAVE_PATH} instead (--rerun save=PATH names the file)")
+
+    def _save(self, rec: rr.RecordingStream, path: Path, blueprint) -> None:
+        rec.save(path, default_blueprint=blueprint)
+        self.where, self.saved_to = f"the recording {path}", path
+
+    def _fall_back_to_file(self, rec: rr.RecordingStream, blueprint, problem: str) -> None:
+        path = DEFAULT_SAVE_PATH
+        try:
+            self._save(rec, path, blueprint)
+        except RuntimeError as exc:  # rerun's error for a file it cannot create
+            _warn(f"{problem}, and {path} cannot be written ({exc}); not logging to rerun")
+            self.where = "nowhere (no viewer, and no file could be written)"
+            return
+        _warn(f"{problem}; recording to {path} instead (--rerun save=PATH names the file)")
+
+    def _serve(self, rec: rr.RecordingStream, blueprint) -> None:
+        viewer = find_viewer()
+        if viewer is None:
+            raise SimulationError("--rerun serve needs the rerun binary (it serves the web viewer); none was found")
+        server = rr.GrpcServerSink(bind_ip=LOOPBACK, port=self.target.grpc_port)
+        rec.set_sinks(server, default_blueprint=blueprint)
+        web, problem = _start_and_wait([str(viewer), "--serve-web", "--bind", LOOPBACK, "--web-viewer-port",
+                                        str(self.target.port), server.uri], self.target.port)
+        if problem:
+            rec.disconnect()
+            raise SimulationError(f"the web viewer could not start: {problem}")
+        self._web = web
+        self.web_url = f"http://{LOOPBACK}:{self.target.port}/?url={quote(server.uri, safe='')}"
+        self.where, self.live = f"the web viewer at {self.web_url}", True
+
+    # --- the observer ------------------------------------------------------------------------------
     def on_start(self, run: RunInfo) -> None:
+        self.open()
         self._control_dt_s = run.control_dt_s
-        self._rec = self._open()
         if self._rec is None:
             return
         live_ticks = max(1, round(LIVE_CHUNK_S / run.control_dt_s))
@@ -179,7 +369,11 @@ class RerunSink:
         self._pose_every = max(1, round(1.0 / (POSE_RATE_HZ * run.control_dt_s)))
         self._buf = _TickBuffer(chunk_ticks, math.ceil(chunk_ticks / self._pose_every), run.u_min, run.u_max)
         self._last_point = None
-        layout.log_static_styles(self._rec)
+        self._last_heading_deg = None
+        self._step_gains = {name: run.gains.get(name) for name in run.gains.names()
+                            if name.startswith("LAMBDA_") or name == "GAMMA"}
+        layout.log_static_styles(self._rec, run.u_min, run.u_max)
+        self._send_step_gains((), 0)  # the values at t = 0, so that a live viewer shows them from the start
         gains = ", ".join(f"{name}={run.gains.get(name):g}" for name in run.gains.names())
         self._rec.set_time(layout.TIMELINE, duration=0.0)
         self._rec.log(
@@ -197,15 +391,21 @@ class RerunSink:
             return
         i = buf.n
         buf.t_s[i] = tick.t_s
-        buf.outputs[i, :, 0] = tick.y
-        buf.outputs[i, :, 1] = tick.y_ref
+        out = buf.outputs[i]
+        out[:, 0] = tick.y
+        out[:, 1] = tick.y_ref
+        out[:, 2] = tick.y_meas
         buf.e[i] = tick.e
         buf.inputs[i, :, 0] = tick.u_applied
         buf.inputs[i, :, 1] = tick.u_cmd
+        buf.saturated[i] = tick.saturated
         buf.K[i] = tick.K
         buf.beta[i] = tick.beta
         buf.phi_norm[i] = tick.phi_norm
-        buf.environment[i] = (tick.gust_mps, tick.alpha_rad, tick.airspeed_mps, tick.altitude_m)
+        buf.attitude[i] = (tick.roll_rad, tick.pitch_rad, tick.yaw_rad, tick.alpha_rad, tick.beta_rad)
+        buf.gust[i] = tick.gust_ned_mps
+        buf.wind[i] = tick.wind_ned_mps
+        buf.flight[i] = (tick.airspeed_mps, tick.altitude_m)
         if tick.k % self._pose_every == 0:
             j = buf.n_pose
             buf.pose_t_s[j] = tick.t_s
@@ -222,11 +422,11 @@ class RerunSink:
             return
         self._send_chunk()
         dt = self._control_dt_s
-        if outcome.gain_changes:
-            changes = outcome.gain_changes
+        changes = outcome.gain_changes
+        if changes:
             rec.send_columns(
                 layout.EVENTS_PATH,
-                [rr.TimeColumn(layout.TIMELINE, duration=[(c.k + 1) * dt for c in changes])],
+                [rr.TimeColumn(layout.TIMELINE, duration=[c.k * dt for c in changes])],
                 rr.TextLog.columns(
                     text=[
                         f"gain {c.name}: {c.before:g} -> {c.after:g}" +
@@ -237,48 +437,62 @@ class RerunSink:
                            for c in changes],
                 ),
             )
+        self._send_step_gains(changes, max(outcome.ticks_done - 1, 0))
         rec.set_time(layout.TIMELINE, duration=outcome.ticks_done * dt)
-        rec.log(
-            layout.EVENTS_PATH,
-            rr.TextLog(
-                f"{outcome.status} after {outcome.ticks_done} ticks: {outcome.message}",
-                level=_OUTCOME_LEVELS.get(outcome.status, rr.TextLogLevel.WARN),
-            ),
-        )
-        if self.target.kind == "save":
-            rec.flush()
-        else:
-            rec.flush(timeout_sec=GRPC_FLUSH_TIMEOUT_S)
-        rec.disconnect()
-        self._rec = None
-        self._buf = None
-        if self.target.kind == "save":
-            print(f"rerun recording saved; open it with: rerun {shlex.quote(str(self.target.path))}", file=sys.stderr)
+        ending = f"{outcome.status} after {outcome.ticks_done} ticks ({outcome.ticks_done * dt:g} s)"
+        rec.log(layout.EVENTS_PATH, rr.TextLog(ending + (f": {outcome.message}" if outcome.message else ""),
+                                               level=_OUTCOME_LEVELS.get(outcome.status, rr.TextLogLevel.WARN)))
+        self._flush()
 
-    def _open(self) -> rr.RecordingStream | None:
-        """A recording stream on the target, or None (after one warning) when no viewer can take it."""
-        kind = self.target.kind
-        if kind == "off":
-            return None
-        rec = rr.RecordingStream(self.application_id)
-        blueprint = layout.build_blueprint()
-        if kind == "save":
-            rec.save(self.target.path, default_blueprint=blueprint)
-            return rec
-        url = self.target.url
-        if kind == "spawn":
-            viewer = find_viewer()
-            if viewer is None or not has_display(os.environ):
-                why = "no display" if viewer else "no rerun viewer binary found"
-                _warn(f"{why}; not logging to rerun (use --rerun save=PATH)")
-                return None
-            url = DEFAULT_URL
-            rr.spawn(port=_port_of(url), connect=False, executable_path=str(viewer), recording=rec)
-        if not _reachable(url):
-            _warn(f"no rerun viewer reachable at {url}; not logging to rerun")
-            return None
-        rec.connect_grpc(url, default_blueprint=blueprint)
-        return rec
+    def log_summary(self, text: str) -> None:
+        """The end-of-run summary as a static text document (`summary`), shown in the Summary tab."""
+        if self._rec is not None:
+            self._rec.log(layout.SUMMARY_PATH, rr.TextDocument(f"```\n{text}\n```", media_type=rr.MediaType.MARKDOWN),
+                          static=True)
+            self._flush()
+
+    def close(self) -> None:
+        """End the stream (the file is complete, a `serve` server stops) and stop the web viewer."""
+        if self._rec is not None:
+            self._flush()
+            self._rec.disconnect()
+            self._rec = None
+        self._buf = None
+        if self._web is not None:
+            _stop(self._web)
+            self._web = None
+        if self._backup is not None:
+            self._keep_or_drop_backup()
+
+    def _keep_or_drop_backup(self) -> None:
+        backup, self._backup = self._backup, None
+        if not self._viewer_lost:
+            backup.unlink(missing_ok=True)
+            return
+        try:
+            shutil.move(backup, DEFAULT_SAVE_PATH)
+        except OSError as exc:
+            self.where, self.saved_to = f"the recording {backup}", backup
+            _warn(f"{DEFAULT_SAVE_PATH} cannot be written ({exc.strerror or exc}); the recording stays at {backup}")
+
+    def _flush(self) -> None:
+        if self._backup is None:  # a file, or the server in this process: nothing on the far side to lose
+            self._rec.flush()
+            return
+        try:
+            self._rec.flush(timeout_sec=GRPC_FLUSH_TIMEOUT_S)
+        except RuntimeError as exc:  # rerun's error for a gRPC connection that broke; the tee has the data
+            self._lost_viewer(exc)
+
+    # --- sending -----------------------------------------------------------------------------------
+    def _send_step_gains(self, changes: Sequence[GainChange], last_k: int) -> None:
+        """Lambda and Gamma, constant between changes, as step series from tick 0 to `last_k`."""
+        for path, names in ((layout.GAIN_LAMBDA_PATH, sorted(n for n in self._step_gains if n != "GAMMA")),
+                            (layout.GAIN_GAMMA_PATH, ["GAMMA"] if "GAMMA" in self._step_gains else [])):
+            if names:
+                ticks, values = step_history(self._step_gains, changes, names, last_k)
+                self._rec.send_columns(path, [rr.TimeColumn(layout.TIMELINE, duration=ticks * self._control_dt_s)],
+                                       rr.Scalars.columns(scalars=values))
 
     def _send_chunk(self) -> None:
         """Send the buffered rows, one `send_columns` per entity, and the flown path's new segment."""
@@ -287,35 +501,88 @@ class RerunSink:
             return
         n = buf.n
         times = [rr.TimeColumn(layout.TIMELINE, duration=buf.t_s[:n])]
-        send = rec.send_columns
+
+        def send(path: str, values: np.ndarray) -> None:
+            rec.send_columns(path, times, rr.Scalars.columns(scalars=values))
+
         for j, path in enumerate(layout.OUTPUT_PATHS):
-            send(path, times, rr.Scalars.columns(scalars=buf.outputs[:n, j]))
-        send(layout.ERRORS_PATH, times, rr.Scalars.columns(scalars=buf.e[:n]))
+            send(path, buf.outputs[:n, j])
+        send(layout.ERRORS_PATH, buf.e[:n])
         for j, path in enumerate(layout.INPUT_PATHS):
-            send(path, times, rr.Scalars.columns(scalars=buf.inputs[:n, j]))
-        send(layout.GAIN_K_PATH, times, rr.Scalars.columns(scalars=buf.K[:n]))
-        send(layout.GAIN_BETA_PATH, times, rr.Scalars.columns(scalars=buf.beta[:n]))
-        send(layout.PHI_NORM_PATH, times, rr.Scalars.columns(scalars=buf.phi_norm[:n]))
-        environment = buf.environment[:n].copy()
-        environment[:, 1] = np.degrees(environment[:, 1])
-        for j, path in enumerate(layout.ENVIRONMENT_PATHS):
-            send(path, times, rr.Scalars.columns(scalars=environment[:, j]))
-        m = buf.n_pose
-        if m:
-            rpy = buf.rpy_rad[:m]
-            send(
-                layout.AIRCRAFT_PATH,
-                [rr.TimeColumn(layout.TIMELINE, duration=buf.pose_t_s[:m])],
-                rr.Transform3D.columns(
-                    translation=buf.position_ned_m[:m],
-                    quaternion=quaternions_xyzw(rpy[:, 0], rpy[:, 1], rpy[:, 2]),
-                ),
-            )
-            points = buf.position_ned_m[:m]
-            if self._last_point is not None:
-                points = np.vstack([self._last_point, points])
-            rec.set_time(layout.TIMELINE, duration=buf.pose_t_s[m - 1])
-            rec.log(layout.FLIGHT_PATH_PATH, rr.LineStrips3D([points]))
-            self._last_point = buf.position_ned_m[m - 1].copy()
+            send(path, buf.inputs[:n, j, buf.input_columns[j]])
+        send(layout.SATURATED_PATH, buf.saturated[:n])
+        send(layout.GAIN_K_PATH, buf.K[:n])
+        send(layout.GAIN_BETA_PATH, buf.beta[:n])
+        send(layout.PHI_NORM_PATH, buf.phi_norm[:n])
+        attitude_deg = np.degrees(buf.attitude[:n])
+        attitude_deg[:, 2] = continuous_heading_deg(buf.attitude[:n, 2], self._last_heading_deg)
+        self._last_heading_deg = float(attitude_deg[-1, 2])
+        for j, path in enumerate(layout.ATTITUDE_PATHS):
+            send(path, attitude_deg[:, j])
+        for values, path in zip((buf.gust[:n], buf.wind[:n], buf.flight[:n, 0], buf.flight[:n, 1]),
+                                layout.ENVIRONMENT_PATHS):
+            send(path, values)
+        self._send_pose()
         buf.n = 0
+
+    def _send_pose(self) -> None:
+        buf, rec = self._buf, self._rec
+        m = buf.n_pose
+        if not m:
+            return
+        rpy = buf.rpy_rad[:m]
+        times = [rr.TimeColumn(layout.TIMELINE, duration=buf.pose_t_s[:m])]
+        rec.send_columns(layout.AIRCRAFT_PATH, times, rr.Transform3D.columns(translation=buf.position_ned_m[:m]))
+        rec.send_columns(layout.ATTITUDE_FRAME_PATH, times,
+                         rr.Transform3D.columns(quaternion=quaternions_xyzw(rpy[:, 0], rpy[:, 1], rpy[:, 2])))
+        points = buf.position_ned_m[:m]
+        if self._last_point is not None:
+            points = np.vstack([self._last_point, points])
+        rec.set_time(layout.TIMELINE, duration=buf.pose_t_s[m - 1])
+        rec.log(layout.FLIGHT_PATH_PATH, rr.LineStrips3D([points]))
+        self._last_point = buf.position_ned_m[m - 1].copy()
         buf.n_pose = 0
+
+
+def _start_and_wait(argv: list[str], port: int) -> tuple[subprocess.Popen | None, str]:
+    """Start a rerun process and wait until it listens on `port` of 127.0.0.1: `(process, '')`, or `(None, why
+    not)` when it exits first or `VIEWER_START_TIMEOUT_S` passes. Its output goes to a temporary file, read
+    back for the reason. It runs in its own session, so a Ctrl-C meant for the flight does not stop it: a
+    native viewer outlives this process, a web viewer is stopped by `RerunSink.close`."""
+    with tempfile.TemporaryFile("w+") as log:
+        process = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                   start_new_session=True)
+        deadline = time.monotonic() + VIEWER_START_TIMEOUT_S
+        survived_from = None
+        while time.monotonic() < deadline:
+            if process.poll() is not None:
+                log.seek(0)
+                return None, f"{Path(argv[0]).name} exited ({_last_error(log.read())})"
+            if survived_from is None and _reachable(LOOPBACK, port):
+                survived_from = time.monotonic()
+            if survived_from is not None and time.monotonic() - survived_from >= VIEWER_SURVIVE_S:
+                return process, ""
+            time.sleep(0.05)
+        _stop(process)
+        return None, f"{Path(argv[0]).name} did not open port {port} within {VIEWER_START_TIMEOUT_S:g} s"
+
+
+def _last_error(output: str) -> str:
+    """The line of a rerun process's output that says why it stopped (its last 'Error' line, else its last),
+    without the source locations Rust adds (' at /.../mod.rs:788')."""
+    lines = [line.strip() for line in output.splitlines() if line.strip()]
+    errors = [line for line in lines if "error" in line.lower()]
+    return re.sub(r" at \S+\.rs:\d+", "", (errors or lines or ["no output"])[-1])[:200]
+
+
+def _stop(process: subprocess.Popen) -> None:
+    """Terminate a process this module started, with its session's process group (the `rerun` on PATH may
+    be a Python launcher whose child is the real binary), and reap it."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, sig)  # the group `start_new_session` made: this process and its children
+        try:
+            process.wait(timeout=5)
+            return
+        except subprocess.TimeoutExpired:
+            continue

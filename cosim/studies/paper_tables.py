@@ -14,13 +14,16 @@ Choices the paper leaves open, fixed here:
 - Table 3: the mean squared error, over all four outputs, all ticks and all runs, for the five rows
   (robust beta = 20 I; adaptive beta = 20, 10, 5, 1 I), each with K = 100 I and Lambda = 2 I.
 Errors are measured on the true outputs (the controller sees the noisy ones).
+Runs are spread over worker processes, handed out in table order. A study stopped by Ctrl-C keeps its
+finished runs: its tables average those and say so (`partial`, `runs_done`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from concurrent.futures import ProcessPoolExecutor
+import multiprocessing
+import signal
 from typing import Callable
 
 import numpy as np
@@ -79,34 +82,82 @@ def job_count(runs: int) -> int:
     return runs * (2 + len(TABLE3_ROWS))
 
 
-def run_study(base: FlightConfig, runs: int, seed: int, workers: int,
-              progress: Callable[[], None] = lambda: None) -> dict:
-    """All runs of Tables 1-3, spread over `workers` processes; results in a JSON-ready dict."""
+def study_jobs(base: FlightConfig, runs: int, seed: int) -> list[FlightConfig]:
+    """The flights of a study, in table order: Tables 1-2 with noise, Table 1 without, the five Table 3 rows."""
     jobs = [run_config(base, i, seed) for i in range(runs)]
     quiet = dataclasses.replace(base, snr_db=(math.inf,) * 4)
     jobs += [run_config(quiet, i, seed) for i in range(runs)]
     for controller, beta in TABLE3_ROWS:
         name = "rise-adaptive" if controller == "adaptive" else "rise"
         jobs += [run_config(base, i, seed, name, table3_gains(beta)) for i in range(runs)]
-    results = []
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for r in pool.map(measure, jobs, [i == 0 for i in range(len(jobs))]):
-            results.append(r)
+    return jobs
+
+
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which keeps the finished runs (no traceback from each worker)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _measure_job(indexed: tuple[int, FlightConfig]) -> tuple[int, dict]:
+    i, job = indexed
+    return i, measure(job, keep_recording=i == 0)
+
+
+def run_study(base: FlightConfig, runs: int, seed: int, workers: int,
+              progress: Callable[[], None] = lambda: None) -> dict:
+    """All runs of Tables 1-3, spread over `workers` processes; results in a JSON-ready dict.
+
+    Ctrl-C stops the study at once: the workers are terminated, the runs in flight are dropped, and the
+    tables are computed from the finished runs and marked `partial` (see `tables`)."""
+    jobs = study_jobs(base, runs, seed)
+    results: list[dict | None] = [None] * len(jobs)
+    interrupted = False
+    pool = multiprocessing.Pool(processes=workers, initializer=_ignore_sigint)
+    try:
+        for i, result in pool.imap_unordered(_measure_job, enumerate(jobs)):
+            results[i] = result
             progress()
-    failed = [(job, r) for job, r in zip(jobs, results) if r["status"] != "completed"]
-    main, noise_free = results[:runs], results[runs:2 * runs]
-    table1 = dict(zip(OUTPUT_NAMES, np.mean([r["max_ss"] for r in main], axis=0).tolist()))
-    table1_noise_free = dict(zip(OUTPUT_NAMES, np.mean([r["max_ss"] for r in noise_free], axis=0).tolist()))
-    table2 = dict(zip(OUTPUT_NAMES, np.mean([r["rms"] for r in main], axis=0).tolist()))
-    table3 = []
+        pool.close()
+    except KeyboardInterrupt:
+        interrupted = True
+        pool.terminate()
+    finally:
+        pool.join()
+    return tables(jobs, results, runs, partial=interrupted)
+
+
+def _mean(rows: list[dict], key: str):
+    return np.mean([r[key] for r in rows], axis=0) if rows else None
+
+
+def _per_output(rows: list[dict], key: str) -> dict:
+    """`{output: mean over rows}`, or `{output: None}` when no run finished."""
+    return dict(zip(OUTPUT_NAMES, _mean(rows, key).tolist())) if rows else dict.fromkeys(OUTPUT_NAMES)
+
+
+def tables(jobs: list[FlightConfig], results: list[dict | None], runs: int, partial: bool = False) -> dict:
+    """Tables 1-3 from the results of `study_jobs` (None for a run that did not finish). Each entry averages
+    the runs that finished, `runs_done` counts them; an entry with none is None."""
+    def done(lo: int, hi: int) -> list[dict]:
+        return [r for r in results[lo:hi] if r is not None]
+
+    main, noise_free = done(0, runs), done(runs, 2 * runs)
+    table3, table3_done = [], []
     for row, (controller, beta) in enumerate(TABLE3_ROWS):
-        chunk = results[runs * (row + 2): runs * (row + 3)]
+        chunk = done(runs * (row + 2), runs * (row + 3))
+        table3_done.append(len(chunk))
         table3.append({"controller": controller, "beta": beta, "K": TABLE3_K, "Lambda": TABLE3_LAMBDA,
-                       "mse": float(np.mean([r["mse"] for r in chunk])), "paper_mse": PAPER_TABLE3[row]})
+                       "mse": float(_mean(chunk, "mse")) if chunk else None, "paper_mse": PAPER_TABLE3[row]})
+    failed = [(job, r) for job, r in zip(jobs, results) if r is not None and r["status"] != "completed"]
     return {
-        "table1": table1, "table1_noise_free": table1_noise_free, "table2": table2, "table3": table3,
+        "partial": partial,
+        "runs_requested": runs,
+        "runs_done": {"table1": len(main), "table1_noise_free": len(noise_free), "table2": len(main),
+                      "table3": table3_done},
+        "table1": _per_output(main, "max_ss"), "table1_noise_free": _per_output(noise_free, "max_ss"),
+        "table2": _per_output(main, "rms"), "table3": table3,
         "paper": {"table1": PAPER_TABLE1, "table2": PAPER_TABLE2, "table3": list(PAPER_TABLE3)},
         "failed_runs": [f"seed {job.seed}, {job.controller}: {r['message']}" for job, r in failed],
-        "run_wall_s": [r["wall_s"] for r in results],
-        "recording": results[0]["recording"],
+        "run_wall_s": [None if r is None else r["wall_s"] for r in results],
+        "recording": None if results[0] is None else results[0]["recording"],
     }
