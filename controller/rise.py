@@ -18,7 +18,18 @@ beta_i = beta_ci + |e_i| - |e_i(0)| + Lambda_i sum |e_i| dt, K_i = k_ci + e_i^2/
 Lambda_i sum e_i^2 dt, and K_k multiplies the bracket of Eq. (10) directly. The robust-only variant
 (`adaptive=False`, Table 3 first row) has phi_hat = 0 and skips the regressor.
 
-The controller knows only what the paper lets it know: C, the signs D, the reference model and the gains.
+Reference input: u_m and du_m/dt at t_{k+1} are the reference model's own `u_m(t)`, `u_m_rate(t)`
+unless the caller (an outer loop that generates u_m) passes them to `step`; the state carries u_m,k and
+du_m,k, so the propagation of x_m over the tick stays exact for the Hermite cubic through both ends.
+
+Anti-windup (`anti_windup=True`, off by default: the paper's law exactly), by conditional integration.
+D is diagonal, so input i is driven only by output i. When the unclipped u_k,i lies beyond
+[u_min,i, u_max,i], the tick's increments of channel i's integrals (e_int_i, Pi_i, y_phi_int_i) are
+skipped if their combined effect on u_i, -d_i (K_i Lambda_i e_i + beta_i sgn(e_i) + (Y_k phi_hat_k)_i) dt,
+points further out of the range. Everything else (phi_hat's sums, the self-tuning sums) integrates as usual.
+
+The controller knows only what the paper lets it know: C, the signs D, the reference model and the gains
+(and, for anti-windup, the actuator limits).
 
 Rate: the proportional part is a discrete loop e_k+1 ~ (I - dt CB D K) e_k, which diverges once
 dt K max|eig(CB D)| exceeds 2 and tracks well only well below 1 (about 0.5); with the paper's K = 300
@@ -162,11 +173,41 @@ def gamma_normalisation(reference: ReferenceModel, regressor: Regressor) -> np.n
     return scale
 
 
+def _limits(m: int, u_min, u_max) -> tuple[np.ndarray, np.ndarray]:
+    """u_min, u_max as (m,) float vectors (None: unbounded), with u_min < u_max and no NaN."""
+    lo = np.full(m, -np.inf) if u_min is None else np.array(u_min, dtype=float)
+    hi = np.full(m, np.inf) if u_max is None else np.array(u_max, dtype=float)
+    for name, arr in (("u_min", lo), ("u_max", hi)):
+        if arr.shape != (m,) or np.any(np.isnan(arr)):
+            raise ValueError(f"{name} must be {m} numbers (no NaN), got {arr}")
+    if not np.all(lo < hi):
+        raise ValueError(f"u_min must be below u_max in every channel, got {lo} and {hi}")
+    lo.flags.writeable = hi.flags.writeable = False
+    return lo, hi
+
+
+def _reference_pair(name: str, value, rate, m: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """(u_m, du_m/dt) as (m,) vectors, or None when neither is given; one without the other is an error."""
+    if value is None and rate is None:
+        return None
+    if value is None or rate is None:
+        raise ValueError(f"{name} and its rate go together: give both or neither")
+    pair = np.array(value, dtype=float), np.array(rate, dtype=float)
+    if pair[0].shape != (m,) or pair[1].shape != (m,):
+        raise ValueError(f"{name} and its rate must have shape ({m},), got {pair[0].shape} and {pair[1].shape}")
+    return pair
+
+
 class RiseController:
-    """The law of Eqs. (10)-(13) at a fixed period `dt_s` (s). Knows C, D (diagonal +-1) and the reference."""
+    """The law of Eqs. (10)-(13) at a fixed period `dt_s` (s). Knows C, D (diagonal +-1) and the reference.
+
+    `u_min`, `u_max` (m,): the actuator limits in the input's units (None: unbounded), used only by
+    `anti_windup` (module docstring); the controller never clips its output.
+    """
 
     def __init__(self, C: np.ndarray, D: np.ndarray, reference: ReferenceModel, dt_s: float,
-                 adaptive: bool = True) -> None:
+                 adaptive: bool = True, u_min: np.ndarray | None = None, u_max: np.ndarray | None = None,
+                 anti_windup: bool = False) -> None:
         C = np.array(C, dtype=float)
         D = np.array(D, dtype=float)
         m, n = reference.n_outputs, reference.n_states
@@ -186,6 +227,8 @@ class RiseController:
         self.reference = reference
         self.dt_s = float(dt_s)
         self.adaptive = bool(adaptive)
+        self.u_min, self.u_max = _limits(m, u_min, u_max)
+        self.anti_windup = bool(anti_windup)
         self.m, self.n = m, n
         self.regressor = Regressor(d, n)
         self.gamma_scale = gamma_normalisation(reference, self.regressor)
@@ -208,8 +251,10 @@ class RiseController:
         if gains.K.shape != (self.m,):
             raise ValueError(f"gains must have {self.m} entries per vector, got {gains.K.size}")
 
-    def initial_state(self, y0: np.ndarray, gains: RiseGains, x_m0: np.ndarray | None = None) -> RiseState:
-        """State at tick 0 with e(0) = y0 - C x_m0 (x_m0 defaults to zeros)."""
+    def initial_state(self, y0: np.ndarray, gains: RiseGains, x_m0: np.ndarray | None = None,
+                      u_m0: np.ndarray | None = None, u_m_rate0: np.ndarray | None = None) -> RiseState:
+        """State at tick 0 with e(0) = y0 - C x_m0 (x_m0 defaults to zeros). `u_m0`, `u_m_rate0`: u_m and
+        du_m/dt at t = 0, both or neither (default: the reference model's own at t = 0)."""
         self.validate_gains(gains)
         y0 = np.array(y0, dtype=float)
         if y0.shape != (self.m,):
@@ -217,15 +262,21 @@ class RiseController:
         x_m0 = np.zeros(self.n) if x_m0 is None else np.array(x_m0, dtype=float)
         if x_m0.shape != (self.n,):
             raise ValueError(f"x_m0 must have shape ({self.n},), got {x_m0.shape}")
+        given = _reference_pair("u_m0", u_m0, u_m_rate0, self.m)
+        u0, du0 = (self.reference.u_m(0.0), self.reference.u_m_rate(0.0)) if given is None else given
         zm, zp = np.zeros(self.m), np.zeros(self.regressor.p)
         return RiseState(
-            k=0, x_m=x_m0, y_m=self.C @ x_m0, u_m=self.reference.u_m(0.0), u_m_rate=self.reference.u_m_rate(0.0),
+            k=0, x_m=x_m0, y_m=self.C @ x_m0, u_m=u0, u_m_rate=du0,
             e0=y0 - self.C @ x_m0, e_int=zm, Pi=zm, y_phi_int=zm, Y_prev=None, y_rate_e_sum=zp,
             y_lambda_e_int=zp, phi_hat=zp, abs_e_int=zm, sq_e_int=zm, gains=gains,
             K=gains.K, beta=gains.beta)
 
-    def step(self, state: RiseState, y_meas: np.ndarray) -> tuple[np.ndarray, RiseState]:
-        """One tick: u_k from y_meas (the measured output at t = k dt_s) and the state at tick k."""
+    def step(self, state: RiseState, y_meas: np.ndarray, u_m_next: np.ndarray | None = None,
+             u_m_rate_next: np.ndarray | None = None) -> tuple[np.ndarray, RiseState]:
+        """One tick: u_k from y_meas (the measured output at t = k dt_s) and the state at tick k.
+
+        `u_m_next`, `u_m_rate_next`: u_m and its exact du_m/dt at t_{k+1} (the end of this tick), both or
+        neither; neither means the reference model's own u_m(t_{k+1}), u_m_rate(t_{k+1})."""
         if y_meas.shape != self._m_shape:
             raise ValueError(f"y_meas must have shape {self._m_shape}, got {y_meas.shape}")
         g = state.gains
@@ -243,10 +294,11 @@ class RiseController:
         else:
             K, beta = g.K, g.beta
 
-        ref = self.reference
-        t_next = (state.k + 1) * dt
-        u_next = ref.u_m(t_next)
-        u_rate_next = ref.u_m_rate(t_next)
+        if u_m_next is None and u_m_rate_next is None:
+            t_next = (state.k + 1) * dt
+            u_next, u_rate_next = self.reference.u_m(t_next), self.reference.u_m_rate(t_next)
+        else:
+            u_next, u_rate_next = _reference_pair("u_m_next", u_m_next, u_m_rate_next, self.m)
         out = self._step_matrix @ np.concatenate((state.x_m, state.u_m, state.u_m_rate, u_next, u_rate_next))
 
         u = self._neg_d * (K * (e - e0 + lam * state.e_int) + state.Pi + state.y_phi_int)
@@ -263,16 +315,33 @@ class RiseController:
             phi_hat = project_ball(g.Gamma * self.gamma_scale * (y_t_e - y_rate_e_sum + state.y_lambda_e_int),
                                    g.phi_bound)
             y_lambda_e_int = state.y_lambda_e_int + y_t @ (lam * e * dt)
-            y_phi_int = state.y_phi_int + (Y @ phi_hat) * dt
+            y_phi = Y @ phi_hat
         else:
             Y, y_rate_e_sum, y_lambda_e_int = None, state.y_rate_e_sum, state.y_lambda_e_int
-            phi_hat, y_phi_int = state.phi_hat, state.y_phi_int
+            phi_hat, y_phi = state.phi_hat, None
 
+        e_int_step, pi_step = e * dt, beta * np.sign(e) * dt
+        y_phi_step = None if y_phi is None else y_phi * dt
+        if self.anti_windup:
+            e_int_step, pi_step, y_phi_step = self._conditional_increments(u, K, lam, e_int_step, pi_step,
+                                                                           y_phi_step)
         next_state = RiseState(
             state.k + 1, out[:self.n], out[self._y_m_slice], u_next, u_rate_next, e0,
-            state.e_int + e * dt, state.Pi + beta * np.sign(e) * dt, y_phi_int, Y, y_rate_e_sum,
+            state.e_int + e_int_step, state.Pi + pi_step,
+            state.y_phi_int if y_phi_step is None else state.y_phi_int + y_phi_step, Y, y_rate_e_sum,
             y_lambda_e_int, phi_hat, state.abs_e_int + abs_e * dt, state.sq_e_int + sq_e * dt, g, K, beta)
         return u, next_state
+
+    def _conditional_increments(self, u, K, lam, e_int_step, pi_step, y_phi_step):
+        """The integrals' increments with channel i's zeroed where u_i is beyond its limit and their
+        effect on u_i, -d_i (K_i Lambda_i de_int_i + dPi_i + d(y_phi_int)_i), points further out."""
+        drive = K * lam * e_int_step + pi_step + (0.0 if y_phi_step is None else y_phi_step)
+        effect = self._neg_d * drive
+        hold = ((u > self.u_max) & (effect > 0.0)) | ((u < self.u_min) & (effect < 0.0))
+        if not hold.any():
+            return e_int_step, pi_step, y_phi_step
+        return (np.where(hold, 0.0, e_int_step), np.where(hold, 0.0, pi_step),
+                None if y_phi_step is None else np.where(hold, 0.0, y_phi_step))
 
     def reference_output(self, state: RiseState) -> np.ndarray:
         """y_m = C x_m at the state's tick."""

@@ -56,7 +56,7 @@ def test_projection_leaves_inside_unchanged():
 
 def test_constructor_takes_only_what_the_paper_allows():
     params = list(inspect.signature(RiseController).parameters)
-    assert params == ["C", "D", "reference", "dt_s", "adaptive"]
+    assert params == ["C", "D", "reference", "dt_s", "adaptive", "u_min", "u_max", "anti_windup"]
 
 
 def test_controller_imports_only_numpy_and_stdlib():
