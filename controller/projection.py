@@ -10,14 +10,12 @@ property -phi_tilde^T Gamma^-1 d(phi_hat)/dt <= -phi_tilde^T Y^T r (Krstic et al
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 
-def project_ball(v: np.ndarray, radius: float) -> np.ndarray:
-    """v if ||v|| <= radius, else v scaled onto the sphere of that radius (Euclidean norm)."""
-    norm = math.sqrt(float(v @ v))
-    if norm <= radius:
-        return v
-    return v * (radius / norm)
+def project_ball(v: np.ndarray, radius) -> np.ndarray:
+    """v if ||v|| <= radius, else v scaled onto the sphere of that radius (Euclidean norm), over the last
+    axis; leading axes are a batch, with `radius` a scalar or one radius per batch entry."""
+    norm = np.sqrt(np.einsum("...i,...i->...", v, v))
+    scale = np.where(norm <= radius, 1.0, radius / np.where(norm > 0.0, norm, 1.0))
+    return v * scale[..., None]

@@ -14,7 +14,11 @@ in Theta_i's slots and -D_i D_j (Y phi_hat)_j in U_ij's slot. Y phi_hat depends 
 so z = Y phi_hat is found "from the last row upward": z solves (I + D N D) z = Theta_hat w with N the
 strictly-upper part built from phi_hat's U slots. D N D is nilpotent, so the solve is the exact Horner
 series z = v - P (v - P (v - ...)), P = D N D, with m - 1 matrix-vector products and no row loop.
-Y itself is one product of a precomputed 0/+-1 scatter matrix with [w; z].
+Y itself is one product of a precomputed 0/+-1 scatter matrix with [w; z]. Each column of Y has exactly
+one nonzero, in row `column_rows[q]` (Theta_i's slots and U_ij's slot belong to row i), so Y is also
+given by its p nonzeros (`columns`, `expand`).
+
+Every method takes optional leading batch axes (N aircraft: w (N, n + m), phi_hat (N, p) -> Y (N, m, p)).
 """
 
 from __future__ import annotations
@@ -55,19 +59,36 @@ class Regressor:
             theta_slots = i * self.p + i * self.n_signals + np.arange(self.n_signals)
             self._y_from_wz[theta_slots, np.arange(self.n_signals)] = 1.0
         self._y_from_wz[rows * self.p + self.n_theta + np.arange(n_u), self.n_signals + cols] = -u_signs
-        for a in (self._p_from_u, self._y_from_wz):
+        self.column_rows = np.concatenate((np.repeat(np.arange(m), self.n_signals), rows)).astype(np.int64)
+        """Row of Y holding the one nonzero of column q (p,)."""
+        for a in (self._p_from_u, self._y_from_wz, self.column_rows):
             a.flags.writeable = False
 
     def estimate_output(self, w: np.ndarray, phi_hat: np.ndarray) -> np.ndarray:
         """z = Y phi_hat where Y's U-columns themselves use this z (the triangular solve of Eq. 9)."""
-        m = self.m
-        v = phi_hat[:self.n_theta].reshape(m, self.n_signals) @ w
-        p = (self._p_from_u @ phi_hat[self.n_theta:]).reshape(m, m)
+        m, batch = self.m, phi_hat.shape[:-1]
+        v = batch_matvec(phi_hat[..., :self.n_theta].reshape(*batch, m, self.n_signals), w)
+        p = (phi_hat[..., self.n_theta:] @ self._p_from_u.T).reshape(*batch, m, m)
         z = v
         for _ in range(m - 1):
-            z = v - p @ z
+            z = v - batch_matvec(p, z)
         return z
 
     def matrix(self, w: np.ndarray, z: np.ndarray) -> np.ndarray:
         """Y (m x p): w in each row's Theta slots, -D_i D_j z_j in U_ij's slot."""
-        return (self._y_from_wz @ np.concatenate((w, z))).reshape(self.m, self.p)
+        return (np.concatenate((w, z), axis=-1) @ self._y_from_wz.T).reshape(*w.shape[:-1], self.m, self.p)
+
+    def columns(self, y: np.ndarray) -> np.ndarray:
+        """The p nonzeros of Y (..., m, p), column by column."""
+        return y[..., self.column_rows, np.arange(self.p)]
+
+    def expand(self, columns: np.ndarray) -> np.ndarray:
+        """Y (..., m, p) from its nonzeros (..., p)."""
+        y = np.zeros((*columns.shape[:-1], self.m, self.p))
+        y[..., self.column_rows, np.arange(self.p)] = columns
+        return y
+
+
+def batch_matvec(a: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """a @ x over matching leading batch axes: (..., r, c) with (..., c) -> (..., r)."""
+    return (a @ x[..., None])[..., 0]

@@ -41,14 +41,17 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+import warnings
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
+from controller import kernel
 from controller.projection import project_ball
 from controller.reference import ReferenceModel, ReferencePropagator, signal_rms
-from controller.regressor import Regressor
+from controller.regressor import Regressor, batch_matvec
+from controller.state import SLOT_INDEX, RiseState, pack_gains, slot_offsets
 
 GAMMA_SIGNAL_FLOOR = 1e-2
 """Signals whose RMS is below this fraction of the largest are normalised as if they had it."""
@@ -112,41 +115,6 @@ class RiseGains:
                    Lambda=(2.0, 2.0, 2.0, 2.0), Gamma=2.0, phi_bound=PAPER_PHI_BOUND)
 
 
-@dataclass(frozen=True, eq=False, slots=True)
-class RiseState:
-    """Everything the law remembers, at the start of tick `k`. Sums are over ticks j < k unless noted.
-
-    - `x_m` (n): reference state at tick k; `y_m` (m): C x_m (kept to save a product per tick);
-      `u_m`, `u_m_rate` (m): u_m(t_k) and du_m/dt(t_k).
-    - `e0` (m): e(0). `e_int` (m): sum e_j dt. `Pi` (m): the filter of Eq. (11).
-    - `y_phi_int` (m): sum Y_j phi_hat_j dt. `Y_prev` (m x p): Y_{k-1} (None before the first tick).
-    - `y_rate_e_sum` (p): sum_{1<=j<k} (Y_j - Y_{j-1})^T e_j. `y_lambda_e_int` (p): sum Y_j^T Lambda e_j dt.
-    - `phi_hat` (p): the latest estimate, phi_hat_{k-1} (zeros before the first tick).
-    - `abs_e_int`, `sq_e_int` (m): sum |e_j| dt, sum e_j^2 dt (Eqs. 37-38).
-    - `gains`: the gains in use; replace between ticks with `dataclasses.replace(state, gains=...)`.
-    - `K`, `beta` (m): the gains in effect at the last tick (self-tuned or constant).
-    """
-
-    k: int
-    x_m: np.ndarray
-    y_m: np.ndarray
-    u_m: np.ndarray
-    u_m_rate: np.ndarray
-    e0: np.ndarray
-    e_int: np.ndarray
-    Pi: np.ndarray
-    y_phi_int: np.ndarray
-    Y_prev: np.ndarray | None
-    y_rate_e_sum: np.ndarray
-    y_lambda_e_int: np.ndarray
-    phi_hat: np.ndarray
-    abs_e_int: np.ndarray
-    sq_e_int: np.ndarray
-    gains: RiseGains
-    K: np.ndarray
-    beta: np.ndarray
-
-
 class RiseTelemetry(NamedTuple):
     """What the law shows an observer: `K`, `beta` in effect at the last tick (m), `phi_norm` = ||phi_hat||."""
 
@@ -173,36 +141,62 @@ def gamma_normalisation(reference: ReferenceModel, regressor: Regressor) -> np.n
     return scale
 
 
+
 def _limits(m: int, u_min, u_max) -> tuple[np.ndarray, np.ndarray]:
-    """u_min, u_max as (m,) float vectors (None: unbounded), with u_min < u_max and no NaN."""
+    """u_min, u_max as (R, m) float arrays, R = 1 (shared) or one row per aircraft; None is unbounded."""
     lo = np.full(m, -np.inf) if u_min is None else np.array(u_min, dtype=float)
     hi = np.full(m, np.inf) if u_max is None else np.array(u_max, dtype=float)
+    lo, hi = np.atleast_2d(lo), np.atleast_2d(hi)
     for name, arr in (("u_min", lo), ("u_max", hi)):
-        if arr.shape != (m,) or np.any(np.isnan(arr)):
-            raise ValueError(f"{name} must be {m} numbers (no NaN), got {arr}")
+        if arr.ndim != 2 or arr.shape[1] != m or np.any(np.isnan(arr)):
+            raise ValueError(f"{name} must be {m} numbers, or (N, {m}), no NaN; got {arr}")
+    if lo.shape[0] != hi.shape[0] and 1 not in (lo.shape[0], hi.shape[0]):
+        raise ValueError(f"u_min and u_max have {lo.shape[0]} and {hi.shape[0]} rows")
+    lo, hi = (np.ascontiguousarray(a) for a in np.broadcast_arrays(lo, hi))
     if not np.all(lo < hi):
         raise ValueError(f"u_min must be below u_max in every channel, got {lo} and {hi}")
     lo.flags.writeable = hi.flags.writeable = False
     return lo, hi
 
 
-def _reference_pair(name: str, value, rate, m: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """(u_m, du_m/dt) as (m,) vectors, or None when neither is given; one without the other is an error."""
+def _vector(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    arr = np.ascontiguousarray(value, dtype=float)
+    if arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    return arr
+
+
+def _reference_pair(name: str, value, rate, m: int, n_batch: int | None):
+    """(u_m, du_m/dt) as (m,) vectors, or (N, m) for a batch of N (where (m,) serves every aircraft);
+    None when neither is given; one without the other is an error."""
     if value is None and rate is None:
         return None
     if value is None or rate is None:
         raise ValueError(f"{name} and its rate go together: give both or neither")
-    pair = np.array(value, dtype=float), np.array(rate, dtype=float)
-    if pair[0].shape != (m,) or pair[1].shape != (m,):
-        raise ValueError(f"{name} and its rate must have shape ({m},), got {pair[0].shape} and {pair[1].shape}")
-    return pair
+    value, rate = np.asarray(value, dtype=float), np.asarray(rate, dtype=float)
+    shape = (m,) if n_batch is None or (value.ndim == 1 and rate.ndim == 1) else (n_batch, m)
+    return _vector(name, value, shape), _vector(f"{name}'s rate", rate, shape)
+
+
+def _rows(a: np.ndarray) -> np.ndarray:
+    """(m,) -> (1, m); (N, m) as it is."""
+    return a.reshape(1, -1) if a.ndim == 1 else a
 
 
 class RiseController:
     """The law of Eqs. (10)-(13) at a fixed period `dt_s` (s). Knows C, D (diagonal +-1) and the reference.
 
-    `u_min`, `u_max` (m,): the actuator limits in the input's units (None: unbounded), used only by
-    `anti_windup` (module docstring); the controller never clips its output.
+    `u_min`, `u_max` ((m,), or (N, m) per aircraft): the actuator limits in the input's units (None:
+    unbounded), used only by `anti_windup` (module docstring); the controller never clips its output.
+
+    Batch: `initial_state` with y0 of shape (N, m) gives the state of N independent aircraft (each its own
+    state, gains and self-tuning; the reference model shared); `step` then takes (N, m) outputs and returns
+    (N, m) inputs, one call for the whole batch. With y0 of shape (m,) everything is unbatched.
+
+    Two implementations of one law: `step_reference` (numpy, the reference) and `step_compiled` (one
+    compiled kernel for the whole batched step, `controller.kernel`). `step` is the compiled one unless
+    the environment sets `COSIM_REFERENCE_STEP=1` or the machine cannot compile (`implementation` says
+    which, `kernel.unavailable_reason()` why).
     """
 
     def __init__(self, C: np.ndarray, D: np.ndarray, reference: ReferenceModel, dt_s: float,
@@ -241,110 +235,191 @@ class RiseController:
         signals[:n, n:n + m] = reference.B_m
         signals[n:, n + m:n + 2 * m] = np.eye(m)
         self._step_matrix = np.vstack((prop, signals, C @ prop))
+        self._step_matrix.flags.writeable = False
         self._w_slice = slice(n, 2 * n + m)
         self._y_m_slice = slice(2 * n + m, 2 * n + 2 * m)
-        self._m_shape = (m,)
-        self._step_matrix.flags.writeable = False
+        self._offsets = tuple(slot_offsets(n, m, self.regressor.p).tolist())
+        self._slices = {name: slice(self._offsets[i], self._offsets[i + 1]) for name, i in SLOT_INDEX.items()}
+        self._u_slice = self._slices["u_last"]
+        self._consts, self._layout = kernel.pack_constants(
+            self.dt_s, self._step_matrix, d, self.gamma_scale, self.u_min, self.u_max, self.adaptive,
+            self.anti_windup, n, self.regressor.column_rows, self._slices)
+        self._packed_for: object = None
+        self._packed = np.zeros((0, 3 * m + 3))
+        self.implementation = kernel.implementation()
+        if self.implementation == "compiled":
+            self._check_compiled()
+        # step(state, y_meas, u_m_next=None, u_m_rate_next=None) -> (u, next_state): one tick by the
+        # implementation in use (`step_reference` documents it), bound here to spare a call per tick.
+        self.step = self.step_compiled if self.implementation == "compiled" else self.step_reference
+
+    def _check_compiled(self) -> None:
+        """One compiled tick on a zero state (compiles, or loads the cache, now rather than at the first
+        tick); if this machine cannot compile it, fall back to the reference with a warning."""
+        ones = np.ones(self.m)
+        state = self.initial_state(np.zeros(self.m), RiseGains(K=ones, beta=ones, Lambda=ones, Gamma=1.0,
+                                                              phi_bound=1.0))
+        try:
+            self.step_compiled(state, np.zeros(self.m))
+        except Exception as exc:  # a compiler failure of any kind: the reference still works
+            kernel.disable(f"the compiled step failed: {type(exc).__name__}: {exc}")
+            warnings.warn(f"RISE step: using the numpy reference ({kernel.unavailable_reason()})",
+                          RuntimeWarning, stacklevel=3)
+            self.implementation = "reference"
 
     def validate_gains(self, gains: RiseGains) -> None:
         """Raise ValueError unless `gains` has one entry per output."""
+        if not isinstance(gains, RiseGains):
+            raise ValueError(f"gains must be RiseGains, got {type(gains).__name__}")
         if gains.K.shape != (self.m,):
             raise ValueError(f"gains must have {self.m} entries per vector, got {gains.K.size}")
 
-    def initial_state(self, y0: np.ndarray, gains: RiseGains, x_m0: np.ndarray | None = None,
+    def initial_state(self, y0: np.ndarray, gains, x_m0: np.ndarray | None = None,
                       u_m0: np.ndarray | None = None, u_m_rate0: np.ndarray | None = None) -> RiseState:
-        """State at tick 0 with e(0) = y0 - C x_m0 (x_m0 defaults to zeros). `u_m0`, `u_m_rate0`: u_m and
-        du_m/dt at t = 0, both or neither (default: the reference model's own at t = 0)."""
-        self.validate_gains(gains)
+        """State at tick 0 with e(0) = y0 - C x_m0 (x_m0 defaults to zeros).
+
+        One aircraft: y0 (m,), `gains` a `RiseGains`, x_m0 (n,), u_m0 and u_m_rate0 (m,). A batch of N:
+        y0 (N, m); `gains` one `RiseGains` for all or a sequence of N; x_m0 (n,) or (N, n); u_m0, u_m_rate0
+        (m,) or (N, m). `u_m0`, `u_m_rate0`: u_m and du_m/dt at t = 0, both or neither (default: the
+        reference model's own at t = 0)."""
         y0 = np.array(y0, dtype=float)
-        if y0.shape != (self.m,):
-            raise ValueError(f"y0 must have shape ({self.m},), got {y0.shape}")
-        x_m0 = np.zeros(self.n) if x_m0 is None else np.array(x_m0, dtype=float)
-        if x_m0.shape != (self.n,):
-            raise ValueError(f"x_m0 must have shape ({self.n},), got {x_m0.shape}")
-        given = _reference_pair("u_m0", u_m0, u_m_rate0, self.m)
-        u0, du0 = (self.reference.u_m(0.0), self.reference.u_m_rate(0.0)) if given is None else given
-        zm, zp = np.zeros(self.m), np.zeros(self.regressor.p)
-        return RiseState(
-            k=0, x_m=x_m0, y_m=self.C @ x_m0, u_m=u0, u_m_rate=du0,
-            e0=y0 - self.C @ x_m0, e_int=zm, Pi=zm, y_phi_int=zm, Y_prev=None, y_rate_e_sum=zp,
-            y_lambda_e_int=zp, phi_hat=zp, abs_e_int=zm, sq_e_int=zm, gains=gains,
-            K=gains.K, beta=gains.beta)
-
-    def step(self, state: RiseState, y_meas: np.ndarray, u_m_next: np.ndarray | None = None,
-             u_m_rate_next: np.ndarray | None = None) -> tuple[np.ndarray, RiseState]:
-        """One tick: u_k from y_meas (the measured output at t = k dt_s) and the state at tick k.
-
-        `u_m_next`, `u_m_rate_next`: u_m and its exact du_m/dt at t_{k+1} (the end of this tick), both or
-        neither; neither means the reference model's own u_m(t_{k+1}), u_m_rate(t_{k+1})."""
-        if y_meas.shape != self._m_shape:
-            raise ValueError(f"y_meas must have shape {self._m_shape}, got {y_meas.shape}")
-        g = state.gains
-        if g.K.shape != self._m_shape:
-            self.validate_gains(g)
-        dt = self.dt_s
-        e = y_meas - state.y_m
-        e0 = state.e0
-        lam = g.Lambda
-        abs_e = np.abs(e)
-        sq_e = e * e
-        if g.self_tune:
-            K = g.K + 0.5 * (sq_e - e0 * e0) + lam * state.sq_e_int
-            beta = g.beta + (abs_e - np.abs(e0)) + lam * state.abs_e_int
+        if y0.ndim not in (1, 2) or y0.shape[-1] != self.m:
+            raise ValueError(f"y0 must have shape ({self.m},) or (N, {self.m}), got {y0.shape}")
+        n_batch = y0.shape[0] if y0.ndim == 2 else None
+        if n_batch is None or isinstance(gains, RiseGains):
+            self.validate_gains(gains)
         else:
-            K, beta = g.K, g.beta
+            gains = tuple(gains)
+            if len(gains) != n_batch:
+                raise ValueError(f"a batch of {n_batch} needs one RiseGains or {n_batch}, got {len(gains)}")
+            for g in gains:
+                self.validate_gains(g)
+        if self.u_min.shape[0] not in (1, n_batch or 1):
+            raise ValueError(f"the limits have {self.u_min.shape[0]} rows for a batch of {n_batch or 1}")
+        rows = n_batch or 1
+        x_m0 = np.zeros(self.n) if x_m0 is None else np.array(x_m0, dtype=float)
+        if x_m0.shape not in ((self.n,), (rows, self.n)):
+            raise ValueError(f"x_m0 must have shape ({self.n},) or ({rows}, {self.n}), got {x_m0.shape}")
+        given = _reference_pair("u_m0", u_m0, u_m_rate0, self.m, n_batch)
+        u0, du0 = (self.reference.u_m(0.0), self.reference.u_m_rate(0.0)) if given is None else given
+        packed = self._packed_gains(gains, rows)
+        data = np.zeros((rows, self._offsets[-1]))
+        view = self._slots(data)
+        y_m = x_m0 @ self.C.T
+        view["x_m"][:], view["y_m"][:], view["u_m"][:], view["u_m_rate"][:] = x_m0, y_m, u0, du0
+        view["e0"][:] = _rows(y0) - y_m
+        m = self.m
+        view["K"][:], view["beta"][:] = packed[:, :m], packed[:, m:2 * m]
+        return RiseState(0, data, gains, self._offsets, n_batch is not None)
 
+    def _slots(self, data: np.ndarray) -> dict[str, np.ndarray]:
+        """Named views of a 2-D state array."""
+        return {name: data[:, sl] for name, sl in self._slices.items()}
+
+    def _packed_gains(self, gains, n_rows: int) -> np.ndarray:
+        """Gains as packed rows (`controller.state.pack_gains`): (1, 3m+3) shared, (N, 3m+3) per aircraft;
+        packed again only when the state carries another gains object."""
+        if gains is not self._packed_for:
+            packed = pack_gains([gains] if isinstance(gains, RiseGains) else gains, self.m)
+            if packed.shape[0] not in (1, n_rows):
+                raise ValueError(f"{packed.shape[0]} sets of gains for a batch of {n_rows}")
+            self._packed_for, self._packed = gains, packed
+        return self._packed
+
+    def _inputs(self, state: RiseState, y_meas: np.ndarray, u_m_next, u_m_rate_next):
+        """The step's arguments as rows: (data (N, width), y (N, m), u_m_next and u_m_rate_next (1 or N, m),
+        gains (1 or N, 3m + 3))."""
+        data = state.data
+        expected = (data.shape[0], self.m) if state.batched else (self.m,)
+        if y_meas.shape != expected:
+            raise ValueError(f"y_meas must have shape {expected}, got {y_meas.shape}")
         if u_m_next is None and u_m_rate_next is None:
-            t_next = (state.k + 1) * dt
+            t_next = (state.k + 1) * self.dt_s
             u_next, u_rate_next = self.reference.u_m(t_next), self.reference.u_m_rate(t_next)
         else:
-            u_next, u_rate_next = _reference_pair("u_m_next", u_m_next, u_m_rate_next, self.m)
-        out = self._step_matrix @ np.concatenate((state.x_m, state.u_m, state.u_m_rate, u_next, u_rate_next))
+            u_next, u_rate_next = _reference_pair("u_m_next", u_m_next, u_m_rate_next, self.m,
+                                                  data.shape[0] if state.batched else None)
+        return (data, _rows(y_meas), _rows(u_next), _rows(u_rate_next),
+                self._packed_gains(state.gains, data.shape[0]))
 
-        u = self._neg_d * (K * (e - e0 + lam * state.e_int) + state.Pi + state.y_phi_int)
+    def _result(self, state: RiseState, new: np.ndarray) -> tuple[np.ndarray, RiseState]:
+        """(u_k, the state at tick k + 1) from the new state array."""
+        u = new[:, self._u_slice] if state.batched else new[0, self._u_slice]
+        return u, RiseState(state.k + 1, new, state.gains, self._offsets, state.batched)
 
+    def step_compiled(self, state: RiseState, y_meas: np.ndarray, u_m_next: np.ndarray | None = None,
+                      u_m_rate_next: np.ndarray | None = None) -> tuple[np.ndarray, RiseState]:
+        """`step_reference` as one compiled call for the whole batch (`controller.kernel`)."""
+        data, y, u_next, u_rate_next, gains = self._inputs(state, y_meas, u_m_next, u_m_rate_next)
+        new = kernel.batched_step(state.k, data, gains, y, u_next, u_rate_next, self._consts, self._layout)
+        return self._result(state, new)
+
+    def step_reference(self, state: RiseState, y_meas: np.ndarray, u_m_next: np.ndarray | None = None,
+                       u_m_rate_next: np.ndarray | None = None) -> tuple[np.ndarray, RiseState]:
+        """One tick: u_k from y_meas (the measured output at t = k dt_s) and the state at tick k.
+
+        `y_meas` is (m,) for one aircraft, (N, m) for a batch; `u_m_next`, `u_m_rate_next`: u_m and its
+        exact du_m/dt at t_{k+1} (the end of this tick), both or neither ((m,) shared or (N, m)); neither
+        means the reference model's own u_m(t_{k+1}), u_m_rate(t_{k+1})."""
+        data, y, u_next, u_rate_next, gains = self._inputs(state, y_meas, u_m_next, u_m_rate_next)
+        s, m, dt = self._slots(data), self.m, self.dt_s
+        k_c, beta_c, lam = gains[:, :m], gains[:, m:2 * m], gains[:, 2 * m:3 * m]
+        gamma, bound, tune = gains[:, 3 * m:3 * m + 1], gains[:, 3 * m + 1], gains[:, 3 * m + 2:] > 0.0
+        n_rows = data.shape[0]
+        e = y - s["y_m"]
+        e0 = s["e0"]
+        abs_e = np.abs(e)
+        sq_e = e * e
+        K = np.where(tune, k_c + 0.5 * (sq_e - e0 * e0) + lam * s["sq_e_int"], k_c)
+        beta = np.where(tune, beta_c + (abs_e - np.abs(e0)) + lam * s["abs_e_int"], beta_c)
+        v = np.concatenate((s["x_m"], s["u_m"], s["u_m_rate"], np.broadcast_to(u_next, (n_rows, m)),
+                            np.broadcast_to(u_rate_next, (n_rows, m))), axis=1)
+        out = v @ self._step_matrix.T
+
+        u = self._neg_d * (K * (e - e0 + lam * s["e_int"]) + s["Pi"] + s["y_phi_int"])
+
+        new = np.empty_like(data)
+        ns = self._slots(new)
         if self.adaptive:
             reg = self.regressor
-            w = out[self._w_slice]
-            Y = reg.matrix(w, reg.estimate_output(w, state.phi_hat))
-            y_t = Y.T
-            y_t_e = y_t @ e
-            y_rate_e_sum = state.y_rate_e_sum
-            if state.Y_prev is not None:
-                y_rate_e_sum = y_rate_e_sum + (y_t_e - state.Y_prev.T @ e)
-            phi_hat = project_ball(g.Gamma * self.gamma_scale * (y_t_e - y_rate_e_sum + state.y_lambda_e_int),
-                                   g.phi_bound)
-            y_lambda_e_int = state.y_lambda_e_int + y_t @ (lam * e * dt)
-            y_phi = Y @ phi_hat
+            w = out[:, self._w_slice]
+            Y = reg.matrix(w, reg.estimate_output(w, s["phi_hat"]))  # (N, m, p)
+            y_t_e = _transposed_times(Y, e)
+            y_rate_e_sum = s["y_rate_e_sum"]
+            if state.k > 0:
+                y_prev = reg.expand(s["y_prev_columns"])
+                y_rate_e_sum = y_rate_e_sum + (y_t_e - _transposed_times(y_prev, e))
+            phi_hat = project_ball(gamma * self.gamma_scale * (y_t_e - y_rate_e_sum + s["y_lambda_e_int"]), bound)
+            ns["y_prev_columns"][:] = reg.columns(Y)
+            ns["y_rate_e_sum"][:] = y_rate_e_sum
+            ns["y_lambda_e_int"][:] = s["y_lambda_e_int"] + _transposed_times(Y, lam * e * dt)
+            ns["phi_hat"][:] = phi_hat
+            ns["phi_norm"][:, 0] = np.sqrt(np.einsum("bi,bi->b", phi_hat, phi_hat))
+            y_phi_step = batch_matvec(Y, phi_hat) * dt
         else:
-            Y, y_rate_e_sum, y_lambda_e_int = None, state.y_rate_e_sum, state.y_lambda_e_int
-            phi_hat, y_phi = state.phi_hat, None
+            for name in ("y_prev_columns", "y_rate_e_sum", "y_lambda_e_int", "phi_hat", "phi_norm"):
+                ns[name][:] = s[name]
+            y_phi_step = np.zeros_like(e)
 
         e_int_step, pi_step = e * dt, beta * np.sign(e) * dt
-        y_phi_step = None if y_phi is None else y_phi * dt
         if self.anti_windup:
-            e_int_step, pi_step, y_phi_step = self._conditional_increments(u, K, lam, e_int_step, pi_step,
-                                                                           y_phi_step)
-        next_state = RiseState(
-            state.k + 1, out[:self.n], out[self._y_m_slice], u_next, u_rate_next, e0,
-            state.e_int + e_int_step, state.Pi + pi_step,
-            state.y_phi_int if y_phi_step is None else state.y_phi_int + y_phi_step, Y, y_rate_e_sum,
-            y_lambda_e_int, phi_hat, state.abs_e_int + abs_e * dt, state.sq_e_int + sq_e * dt, g, K, beta)
-        return u, next_state
-
-    def _conditional_increments(self, u, K, lam, e_int_step, pi_step, y_phi_step):
-        """The integrals' increments with channel i's zeroed where u_i is beyond its limit and their
-        effect on u_i, -d_i (K_i Lambda_i de_int_i + dPi_i + d(y_phi_int)_i), points further out."""
-        drive = K * lam * e_int_step + pi_step + (0.0 if y_phi_step is None else y_phi_step)
-        effect = self._neg_d * drive
-        hold = ((u > self.u_max) & (effect > 0.0)) | ((u < self.u_min) & (effect < 0.0))
-        if not hold.any():
-            return e_int_step, pi_step, y_phi_step
-        return (np.where(hold, 0.0, e_int_step), np.where(hold, 0.0, pi_step),
-                None if y_phi_step is None else np.where(hold, 0.0, y_phi_step))
+            effect = self._neg_d * (K * lam * e_int_step + pi_step + y_phi_step)
+            hold = ((u > self.u_max) & (effect > 0.0)) | ((u < self.u_min) & (effect < 0.0))
+            e_int_step, pi_step, y_phi_step = (np.where(hold, 0.0, a) for a in (e_int_step, pi_step, y_phi_step))
+        ns["x_m"][:], ns["y_m"][:] = out[:, :self.n], out[:, self._y_m_slice]
+        ns["u_m"][:], ns["u_m_rate"][:] = u_next, u_rate_next
+        ns["e0"][:] = e0
+        ns["e_int"][:] = s["e_int"] + e_int_step
+        ns["Pi"][:] = s["Pi"] + pi_step
+        ns["y_phi_int"][:] = s["y_phi_int"] + y_phi_step
+        ns["abs_e_int"][:] = s["abs_e_int"] + abs_e * dt
+        ns["sq_e_int"][:] = s["sq_e_int"] + sq_e * dt
+        ns["K"][:], ns["beta"][:] = K, beta
+        ns["u_last"][:] = u
+        return self._result(state, new)
 
     def reference_output(self, state: RiseState) -> np.ndarray:
-        """y_m = C x_m at the state's tick."""
+        """y_m = C x_m at the state's tick: (m,), or (N, m) for a batch."""
         return state.y_m
 
     @staticmethod
@@ -354,5 +429,11 @@ class RiseController:
 
     @staticmethod
     def telemetry(state: RiseState) -> RiseTelemetry:
-        """The gains in effect at the last tick and ||phi_hat|| of the latest estimate."""
-        return RiseTelemetry(state.K, state.beta, math.sqrt(float(state.phi_hat @ state.phi_hat)))
+        """The gains in effect at the last tick and ||phi_hat|| of the latest estimate ((N, m), (N, m) and
+        (N,) for a batch)."""
+        return RiseTelemetry(state.K, state.beta, state.phi_norm)
+
+
+def _transposed_times(Y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Y^T x per batch row: (N, m, p) with (N, m) -> (N, p)."""
+    return (x[:, None, :] @ Y)[:, 0, :]

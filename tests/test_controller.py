@@ -60,8 +60,10 @@ def test_constructor_takes_only_what_the_paper_allows():
 
 
 def test_controller_imports_only_numpy_and_stdlib():
-    allowed = {"numpy", "math", "numbers", "dataclasses", "typing", "__future__", "controller"}
+    """...and numba, in the compiled step's own module only."""
+    base = {"numpy", "math", "numbers", "dataclasses", "typing", "__future__", "controller", "os", "warnings"}
     for path in CONTROLLER_DIR.glob("*.py"):
+        allowed = base | {"numba"} if path.name == "kernel.py" else base
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import):
                 names = [alias.name for alias in node.names]

@@ -1,5 +1,6 @@
 """The law's interface beside the paper: an explicit reference input u_m, and anti-windup by conditional
-integration (both described in `controller.rise`)."""
+integration (both described in `controller.rise`). Each test runs on both implementations of the step
+(`impl`: the numpy reference and the compiled kernel)."""
 
 import dataclasses
 
@@ -12,15 +13,18 @@ from cosim.paper_data import C as PAPER_C
 
 D_PAPER = np.diag([1.0, 1.0, -1.0, 1.0])
 DT_S = 1e-3
+IMPLEMENTATIONS = pytest.mark.parametrize("impl", ["reference", "compiled"])
 
 
 def _paper(**options) -> RiseController:
     return RiseController(PAPER_C, D_PAPER, paper_reference_model(PAPER_C), DT_S, **options)
 
 
-def _open_loop(ctrl: RiseController, seed: int = 4, n_ticks: int = 300, self_tune: bool = False,
+def _open_loop(ctrl: RiseController, impl: str, seed: int = 4, n_ticks: int = 300, self_tune: bool = False,
                reference_inputs=None):
-    """Feed seeded random outputs (0.1 N(0, 1)); returns the inputs u, every state and the outputs fed."""
+    """Feed seeded random outputs (0.1 N(0, 1)) to `ctrl.step_<impl>`; returns the inputs u, every state
+    and the outputs fed."""
+    step = getattr(ctrl, f"step_{impl}")
     rng = np.random.default_rng(seed)
     gains = dataclasses.replace(RiseGains.paper(), self_tune=self_tune)
     state = ctrl.initial_state(rng.normal(size=4) * 0.1, gains)
@@ -28,7 +32,7 @@ def _open_loop(ctrl: RiseController, seed: int = 4, n_ticks: int = 300, self_tun
     for k in range(n_ticks):
         extra = {} if reference_inputs is None else reference_inputs(k)
         ys.append(rng.normal(size=4) * 0.1)
-        u, state = ctrl.step(state, ys[-1], **extra)
+        u, state = step(state, ys[-1], **extra)
         us.append(u)
         states.append(state)
     return np.array(us), states, ys
@@ -43,29 +47,32 @@ def _assert_states_equal(a, b):
 
 # --- explicit reference input -----------------------------------------------------------------
 
-def test_explicit_reference_input_equal_to_the_models_own_is_bit_identical():
+@IMPLEMENTATIONS
+def test_explicit_reference_input_equal_to_the_models_own_is_bit_identical(impl):
     ref = paper_reference_model(PAPER_C)
 
     def own(k):
         t = (k + 1) * DT_S
         return {"u_m_next": ref.u_m(t), "u_m_rate_next": ref.u_m_rate(t)}
 
-    u_default, s_default, _ = _open_loop(_paper())
-    u_given, s_given, _ = _open_loop(_paper(), reference_inputs=own)
+    u_default, s_default, _ = _open_loop(_paper(), impl)
+    u_given, s_given, _ = _open_loop(_paper(), impl, reference_inputs=own)
     np.testing.assert_array_equal(u_given, u_default)
     _assert_states_equal(s_given[-1], s_default[-1])
 
 
-def test_explicit_constant_reference_input_gives_the_step_response():
+@IMPLEMENTATIONS
+def test_explicit_constant_reference_input_gives_the_step_response(impl):
     """u_m = c from t = 0 (du_m/dt = 0): x_m(t) = A_m^-1 (e^{A_m t} - I) B_m c exactly."""
     ref = paper_reference_model(PAPER_C)
     c = np.array([0.3, -1.0, 0.2, 0.5])
     zero = np.zeros(4)
     ctrl = _paper()
+    step = getattr(ctrl, f"step_{impl}")
     state = ctrl.initial_state(np.zeros(4), RiseGains.paper(), u_m0=c, u_m_rate0=zero)
     n_ticks = 2000
     for _ in range(n_ticks):
-        _, state = ctrl.step(state, zero, u_m_next=c, u_m_rate_next=zero)
+        _, state = step(state, zero, u_m_next=c, u_m_rate_next=zero)
     t = n_ticks * DT_S
     exact = np.linalg.solve(ref.A_m, (scipy.linalg.expm(ref.A_m * t) - np.eye(8)) @ ref.B_m @ c)
     # The propagation is exact for a cubic u_m; 2000 ticks of rounding on |x_m| ~ 1: 1e-12.
@@ -104,42 +111,48 @@ PREVIOUS_U = np.array([
 ])
 
 
+@IMPLEMENTATIONS
 @pytest.mark.parametrize("self_tune", [False, True])
-def test_anti_windup_off_is_the_paper_law_bit_for_bit(self_tune):
-    u_plain, s_plain, _ = _open_loop(_paper(), self_tune=self_tune)
+def test_anti_windup_off_is_the_paper_law_bit_for_bit(impl, self_tune):
+    u_plain, s_plain, _ = _open_loop(_paper(), impl, self_tune=self_tune)
     limits = dict(u_min=-np.ones(4), u_max=np.ones(4))  # reached at almost every tick
-    u_off, s_off, _ = _open_loop(_paper(**limits), self_tune=self_tune)
+    u_off, s_off, _ = _open_loop(_paper(**limits), impl, self_tune=self_tune)
     u_wide, s_wide, _ = _open_loop(_paper(u_min=np.full(4, -1e9), u_max=np.full(4, 1e9), anti_windup=True),
-                                self_tune=self_tune)
+                                   impl, self_tune=self_tune)
     for u, s in ((u_off, s_off), (u_wide, s_wide)):  # off, or on but never at a limit: the same law
         np.testing.assert_array_equal(u, u_plain)
         _assert_states_equal(s[-1], s_plain[-1])
     if not self_tune:
-        # Against the recorded figures of the previous implementation: equal up to the build's rounding
-        # (a different BLAS may round a 20x40 product differently), 1e-12 relative.
+        # Against the recorded figures of the previous implementation: equal up to rounding (sums in
+        # another order, batched products), 1e-12 relative.
         np.testing.assert_allclose(u_plain[[0, 1, 50, 299]], PREVIOUS_U, rtol=1e-12)
 
 
-def test_anti_windup_skips_exactly_the_outward_increments():
+@IMPLEMENTATIONS
+def test_anti_windup_skips_exactly_the_outward_increments(impl):
     """Channel 0 limited to +-5, the others unbounded, random outputs: tick by tick, channel 0's
     integrals stand still exactly when u_0 is beyond a limit and their increment pushes further out;
     the other channels never notice."""
     lo, hi = np.array([-5.0, -np.inf, -np.inf, -np.inf]), np.array([5.0, np.inf, np.inf, np.inf])
-    u_on, s_on, ys = _open_loop(_paper(u_min=lo, u_max=hi, anti_windup=True))
-    _, s_off, _ = _open_loop(_paper())
+    ctrl = _paper(u_min=lo, u_max=hi, anti_windup=True)
+    u_on, s_on, ys = _open_loop(ctrl, impl)
+    _, s_off, _ = _open_loop(_paper(), impl)
     held = 0
     for k, u in enumerate(u_on):
         before, after = s_on[k], s_on[k + 1]
         e = ys[k] - before.y_m
-        # The increments as the law computes them (Y_k = after.Y_prev, phi_hat_k = after.phi_hat).
-        d_e_int, d_pi, d_yphi = e * DT_S, after.beta * np.sign(e) * DT_S, (after.Y_prev @ after.phi_hat) * DT_S
+        # The increments as the law computes them (Y_k from after.y_prev_columns, phi_hat_k = after.phi_hat).
+        y_k = ctrl.regressor.expand(after.y_prev_columns)
+        d_e_int, d_pi, d_yphi = e * DT_S, after.beta * np.sign(e) * DT_S, (y_k @ after.phi_hat) * DT_S
         effect = -(after.K[0] * after.gains.Lambda[0] * d_e_int[0] + d_pi[0] + d_yphi[0])
         if (u[0] > hi[0] and effect > 0.0) or (u[0] < lo[0] and effect < 0.0):
             held += 1
-            expected = before.e_int[0], before.Pi[0], before.y_phi_int[0]
+            assert (after.e_int[0], after.Pi[0], after.y_phi_int[0]) == (
+                before.e_int[0], before.Pi[0], before.y_phi_int[0]), k
         else:
-            expected = before.e_int[0] + d_e_int[0], before.Pi[0] + d_pi[0], before.y_phi_int[0] + d_yphi[0]
-        assert (after.e_int[0], after.Pi[0], after.y_phi_int[0]) == expected, k
+            assert (after.e_int[0], after.Pi[0]) == (before.e_int[0] + d_e_int[0], before.Pi[0] + d_pi[0]), k
+            # Y phi_hat summed here in numpy's order, in the law in its own: 1e-12 relative.
+            np.testing.assert_allclose(after.y_phi_int[0], before.y_phi_int[0] + d_yphi[0], rtol=1e-12)
         # phi_hat's sums and the other channels are untouched by the option.
         np.testing.assert_array_equal(after.phi_hat, s_off[k + 1].phi_hat)
         for name in ("e_int", "Pi", "y_phi_int"):
@@ -152,7 +165,8 @@ def _scalar_reference() -> ReferenceModel:
                           lambda t: np.zeros(1), lambda t: np.zeros(1))
 
 
-def test_anti_windup_stops_the_integrals_winding_up_against_a_limit():
+@IMPLEMENTATIONS
+def test_anti_windup_stops_the_integrals_winding_up_against_a_limit(impl):
     """A scalar law whose output stays 1 above the reference (e = 1) for 2 s, then 1 below it: with u
     limited to [-2, 2], the integrals stop as soon as u passes -2, so u comes back inside its range one
     tick after the error reverses; without anti-windup it stays beyond the limit for over a second."""
@@ -165,7 +179,7 @@ def test_anti_windup_stops_the_integrals_winding_up_against_a_limit():
         state = ctrl.initial_state(np.array([0.0]), gains)  # e(0) = 0
         us, e_ints = [], []
         for k in range(400):
-            u, state = ctrl.step(state, np.array([1.0 if k < 200 else -1.0]))
+            u, state = getattr(ctrl, f"step_{impl}")(state, np.array([1.0 if k < 200 else -1.0]))
             us.append(u[0])
             e_ints.append(state.e_int[0])
         runs[anti_windup] = np.array(us), np.array(e_ints)

@@ -1,0 +1,270 @@
+"""The compiled step of the RISE law: one numba kernel for a whole tick of N aircraft.
+
+`batched_step` is `RiseController.step_reference` written out as loops over aircraft, outputs and
+parameters, compiled by numba (`@njit(cache=True)`, so the compiled code is kept beside this file and a
+later process only loads it). The whole step is one call: each Python-to-numba call costs about 0.3 us,
+so compiling helpers and calling them from Python would cost more than the arithmetic. It agrees with the
+reference to rounding (its sums run in another order), not bit for bit.
+
+Which step runs (`implementation()`): the compiled one, unless the environment sets
+`COSIM_REFERENCE_STEP=1` (the reference, for checks) or numba is not importable; `RiseController` also
+falls back to the reference, with a warning, if the first compiled call fails on this machine.
+
+Arguments: the per-tick arrays are C-contiguous float64 with one row per aircraft (N rows), or one row
+shared by the whole batch (gains, reference input). What is fixed for a controller travels in two packed
+arrays (`pack_constants`), because each array argument costs a little at every call: `consts` (float)
+and `layout` (int, holding the starts of the state slots named in `KERNEL_SLOTS`; `controller.state`
+defines the slots). The kernel returns the next state; the command u_k is its `u_last` slot.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+ENV_REFERENCE = "COSIM_REFERENCE_STEP"
+
+KERNEL_SLOTS = ("x_m", "y_m", "u_m", "u_m_rate", "e0", "e_int", "Pi", "y_phi_int", "y_prev_columns", "y_rate_e_sum",
+                "y_lambda_e_int", "phi_hat", "phi_norm", "abs_e_int", "sq_e_int", "K", "beta", "u_last")
+"""The state slots whose starts the kernel receives in `layout[6:24]`, in this order."""
+
+_compiled = None
+_reason = ""
+
+
+def implementation() -> str:
+    """'compiled' or 'reference' (module docstring); imports numba and builds the kernel on first use."""
+    global _compiled, _reason
+    if os.environ.get(ENV_REFERENCE, "") not in ("", "0"):
+        _reason = f"{ENV_REFERENCE} is set"
+        return "reference"
+    if _compiled is None and not _reason:
+        try:
+            import numba
+        except Exception as exc:  # any failure to import means: no compiler on this machine
+            _reason = f"numba is not importable ({exc})"
+        else:
+            _compiled = numba.njit(cache=True)(_batched_step)
+    return "reference" if _compiled is None else "compiled"
+
+
+def unavailable_reason() -> str:
+    """Why the reference runs instead of the kernel ('' when the kernel is in use)."""
+    return _reason
+
+
+def disable(reason: str) -> None:
+    """Use the reference from now on (the compiled call failed on this machine)."""
+    global _compiled, _reason
+    _compiled, _reason = None, reason
+
+
+def batched_step(k, data, gains, y, u_next, u_rate_next, consts, layout):
+    """`_batched_step` compiled: the next state data (N, width)."""
+    return _compiled(k, data, gains, y, u_next, u_rate_next, consts, layout)
+
+
+def pack_constants(dt_s: float, step_matrix: np.ndarray, d: np.ndarray, gamma_scale: np.ndarray,
+                   u_min: np.ndarray, u_max: np.ndarray, adaptive: bool, anti_windup: bool, n: int,
+                   column_rows: np.ndarray, slices: dict[str, slice]) -> tuple[np.ndarray, np.ndarray]:
+    """(consts, layout) for `_batched_step`. consts = [dt_s, step_matrix^T (row-major), d (m), gamma_scale (p),
+    u_min (R x m), u_max (R x m)] with R = 1 (shared limits) or N; layout = [n, m, p, R, adaptive,
+    anti_windup, starts of the `KERNEL_SLOTS`, the row of Y's nonzero in each column (p,)]."""
+    consts = np.concatenate(([dt_s], step_matrix.T.ravel(), d, gamma_scale, u_min.ravel(), u_max.ravel()))
+    layout = np.array([n, d.size, gamma_scale.size, u_min.shape[0], int(adaptive), int(anti_windup),
+                       *(slices[name].start for name in KERNEL_SLOTS), *column_rows], dtype=np.int64)
+    return consts, layout
+
+
+def _batched_step(k, data, gains, y, u_next, u_rate_next, consts, layout):
+    """One tick of the law for every row of `data` (see `RiseController.step_reference` for the law).
+
+    k: the tick; data (N, width): the states at tick k; gains (1 or N, 3m + 3): packed gains
+    (`controller.state`); y (N, m): measured outputs; u_next, u_rate_next (1 or N, m): u_m, du_m/dt at
+    t_{k+1}; consts, layout: `pack_constants`. The step matrix maps [x_m; u_m,k; du_m,k; u_m,k+1; du_m,k+1]
+    to [x_m,k+1; w_k; y_m,k+1].
+    """
+    n, m, p, n_limits = layout[0], layout[1], layout[2], layout[3]
+    adaptive, anti_windup = layout[4] != 0, layout[5] != 0
+    (o_x_m, o_y_m, o_u_m, o_u_m_rate, o_e0, o_e_int, o_pi, o_y_phi_int, o_y_prev, o_rate_sum, o_lam_int,
+     o_phi, o_phi_norm, o_abs_int, o_sq_int, o_k, o_beta, o_u) = (
+        layout[6], layout[7], layout[8], layout[9], layout[10], layout[11], layout[12], layout[13], layout[14],
+        layout[15], layout[16], layout[17], layout[18], layout[19], layout[20], layout[21], layout[22],
+        layout[23])
+    n_rows = data.shape[0]
+    n_sig = n + m
+    n_theta = m * n_sig
+    n_in = n + 4 * m
+    n_out = n + n_sig + m
+    dt = consts[0]
+    at = 1
+    step_t = consts[at:at + n_out * n_in].reshape((n_in, n_out))  # the step matrix, transposed
+    at += n_out * n_in
+    d = consts[at:at + m]
+    at += m
+    gamma_scale = consts[at:at + p]
+    at += p
+    u_min = consts[at:at + n_limits * m].reshape((n_limits, m))
+    at += n_limits * m
+    u_max = consts[at:at + n_limits * m].reshape((n_limits, m))
+
+    new = np.empty_like(data)
+    work = np.zeros(n_in + n_out + 7 * m + 3 * p + m * m)  # the tick's scratch, one allocation
+    v = work[:n_in]
+    at = n_in
+    out = work[at:at + n_out]
+    at += n_out
+    e = work[at:at + m]
+    gain_k = work[at + m:at + 2 * m]
+    gain_beta = work[at + 2 * m:at + 3 * m]
+    z = work[at + 3 * m:at + 4 * m]
+    z_hat = work[at + 4 * m:at + 5 * m]
+    z_next = work[at + 5 * m:at + 6 * m]
+    y_phi = work[at + 6 * m:at + 7 * m]  # stays zero without adaptation
+    at += 7 * m
+    y_t_e = work[at:at + p]
+    raw = work[at + p:at + 2 * p]
+    at += 2 * p
+    pu = work[at:at + m * m].reshape((m, m))
+    at += m * m
+    y_col = work[at:at + p]  # Y_k by its one nonzero per column, in row owner[q] (controller.regressor)
+    owner = layout[24:24 + p]
+    for b in range(n_rows):
+        row = data[b]
+        nrow = new[b]
+        g = gains[b if gains.shape[0] > 1 else 0]
+        un = u_next[b if u_next.shape[0] > 1 else 0]
+        dun = u_rate_next[b if u_rate_next.shape[0] > 1 else 0]
+        lo = u_min[b if n_limits > 1 else 0]
+        hi = u_max[b if n_limits > 1 else 0]
+        gamma = g[3 * m]
+        bound = g[3 * m + 1]
+        tune = g[3 * m + 2] > 0.0
+
+        for i in range(m):
+            ei = y[b, i] - row[o_y_m + i]
+            e0 = row[o_e0 + i]
+            lam = g[2 * m + i]
+            e[i] = ei
+            if tune:
+                gain_k[i] = g[i] + 0.5 * (ei * ei - e0 * e0) + lam * row[o_sq_int + i]
+                gain_beta[i] = g[m + i] + (abs(ei) - abs(e0)) + lam * row[o_abs_int + i]
+            else:
+                gain_k[i] = g[i]
+                gain_beta[i] = g[m + i]
+
+        for j in range(n):
+            v[j] = row[o_x_m + j]
+        for i in range(m):
+            v[n + i] = row[o_u_m + i]
+            v[n + m + i] = row[o_u_m_rate + i]
+            v[n + 2 * m + i] = un[i]
+            v[n + 3 * m + i] = dun[i]
+        # out = step_matrix v, summed over c in order; the inner loop over rows is independent (vectorises).
+        for r in range(n_out):
+            out[r] = 0.0
+        for c in range(n_in):
+            vc = v[c]
+            col = step_t[c]
+            for r in range(n_out):
+                out[r] += col[r] * vc
+
+        u = nrow[o_u:o_u + m]
+        for i in range(m):
+            lam = g[2 * m + i]
+            u[i] = -d[i] * (gain_k[i] * (e[i] - row[o_e0 + i] + lam * row[o_e_int + i]) + row[o_pi + i]
+                               + row[o_y_phi_int + i])
+
+        if adaptive:
+            # z = Y phi_hat from the last row upward (controller.regressor), then Y itself.
+            for i in range(m):
+                acc = 0.0
+                for j in range(n_sig):
+                    acc += row[o_phi + i * n_sig + j] * out[n + j]
+                z_hat[i] = acc
+            slot = n_theta
+            for i in range(m):
+                for j in range(i + 1, m):
+                    pu[i, j] = d[i] * d[j] * row[o_phi + slot]
+                    slot += 1
+            for i in range(m):
+                z[i] = z_hat[i]
+            for _ in range(m - 1):
+                for i in range(m):
+                    acc = 0.0
+                    for j in range(i + 1, m):
+                        acc += pu[i, j] * z[j]
+                    z_next[i] = z_hat[i] - acc
+                for i in range(m):
+                    z[i] = z_next[i]
+            # Y's nonzeros: w_j in Theta_i's slots, -D_i D_j z_j in U_ij's.
+            for i in range(m):
+                for j in range(n_sig):
+                    y_col[i * n_sig + j] = out[n + j]
+            slot = n_theta
+            for i in range(m):
+                for j in range(i + 1, m):
+                    y_col[slot] = -(d[i] * d[j]) * z[j]
+                    slot += 1
+
+            norm_sq = 0.0
+            for q in range(p):
+                i = owner[q]
+                y_t_e[q] = y_col[q] * e[i]
+                rate_sum = row[o_rate_sum + q]
+                if k > 0:
+                    rate_sum = rate_sum + (y_t_e[q] - row[o_y_prev + q] * e[i])
+                nrow[o_rate_sum + q] = rate_sum
+                raw[q] = gamma * gamma_scale[q] * (y_t_e[q] - rate_sum + row[o_lam_int + q])
+                norm_sq += raw[q] * raw[q]
+            norm = math.sqrt(norm_sq)
+            scale = 1.0 if norm <= bound else bound / norm
+            phi_sq = 0.0
+            for i in range(m):
+                y_phi[i] = 0.0
+            for q in range(p):
+                i = owner[q]
+                phi_q = raw[q] * scale
+                nrow[o_phi + q] = phi_q
+                phi_sq += phi_q * phi_q
+                nrow[o_lam_int + q] = row[o_lam_int + q] + y_col[q] * (g[2 * m + i] * e[i] * dt)
+                nrow[o_y_prev + q] = y_col[q]
+                y_phi[i] += y_col[q] * phi_q
+            nrow[o_phi_norm] = math.sqrt(phi_sq)
+            for i in range(m):
+                y_phi[i] *= dt
+        else:
+            for q in range(p):
+                nrow[o_y_prev + q] = row[o_y_prev + q]
+                nrow[o_rate_sum + q] = row[o_rate_sum + q]
+                nrow[o_lam_int + q] = row[o_lam_int + q]
+                nrow[o_phi + q] = row[o_phi + q]
+            nrow[o_phi_norm] = row[o_phi_norm]
+
+        for i in range(m):
+            ei = e[i]
+            e_int_step = ei * dt
+            pi_step = gain_beta[i] * np.sign(ei) * dt
+            y_phi_step = y_phi[i]
+            if anti_windup:
+                effect = -d[i] * (gain_k[i] * g[2 * m + i] * e_int_step + pi_step + y_phi_step)
+                if (u[i] > hi[i] and effect > 0.0) or (u[i] < lo[i] and effect < 0.0):
+                    e_int_step = 0.0
+                    pi_step = 0.0
+                    y_phi_step = 0.0
+            nrow[o_e_int + i] = row[o_e_int + i] + e_int_step
+            nrow[o_pi + i] = row[o_pi + i] + pi_step
+            nrow[o_y_phi_int + i] = row[o_y_phi_int + i] + y_phi_step
+            nrow[o_abs_int + i] = row[o_abs_int + i] + abs(ei) * dt
+            nrow[o_sq_int + i] = row[o_sq_int + i] + ei * ei * dt
+            nrow[o_k + i] = gain_k[i]
+            nrow[o_beta + i] = gain_beta[i]
+            nrow[o_e0 + i] = row[o_e0 + i]
+            nrow[o_u_m + i] = un[i]
+            nrow[o_u_m_rate + i] = dun[i]
+            nrow[o_y_m + i] = out[n + n_sig + i]
+        for j in range(n):
+            nrow[o_x_m + j] = out[j]
+    return new

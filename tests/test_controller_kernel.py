@@ -1,0 +1,133 @@
+"""The compiled batched step against the numpy reference, and the choice between them (`controller.kernel`)."""
+
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from controller import RiseController, RiseGains, kernel, paper_reference_model
+from cosim.paper_data import C as PAPER_C
+
+D_PAPER = np.diag([1.0, 1.0, -1.0, 1.0])
+DT_S = 1e-3
+RTOL = 1e-12
+"""Agreement of the two implementations, relative to each signal's largest magnitude over the run: both
+compute the same law in float64 with sums in another order, so they differ by rounding, ~1e-15 per tick;
+the estimate's own feedback (phi_hat -> z -> Y -> phi_hat) lets it grow to a few 1e-13 over 1000 ticks."""
+
+
+def _controller(**options) -> RiseController:
+    return RiseController(PAPER_C, D_PAPER, paper_reference_model(PAPER_C), DT_S, **options)
+
+
+def _batch_gains(n: int) -> list[RiseGains]:
+    """Different gains per aircraft: K, beta, Gamma spread, every other one self-tuned."""
+    base = RiseGains.paper()
+    return [dataclasses.replace(base, K=base.K * (1.0 - 0.05 * i), beta=base.beta * (1.0 + 0.1 * i),
+                                Gamma=1.0 + i, self_tune=bool(i % 2)) for i in range(n)]
+
+
+def _assert_close(reference: np.ndarray, compiled: np.ndarray, what: str) -> None:
+    """Per channel (last axis), |difference| <= RTOL * max |reference| over the run."""
+    scale = np.max(np.abs(reference.reshape(-1, reference.shape[-1])), axis=0)
+    err = np.max(np.abs(compiled - reference).reshape(-1, reference.shape[-1]), axis=0)
+    assert np.all(err <= RTOL * scale), f"{what}: {err / np.where(scale > 0, scale, 1)}"
+
+
+def _run_both(ctrl: RiseController, y0, gains, ys, u_ms=None):
+    """Feed the outputs `ys` (ticks, [N,] m) open loop to both implementations; return their u and states."""
+    result = {}
+    for impl in ("reference", "compiled"):
+        step = getattr(ctrl, f"step_{impl}")
+        state = ctrl.initial_state(y0, gains)
+        us, states = [], []
+        for k, y in enumerate(ys):
+            extra = {} if u_ms is None else {"u_m_next": u_ms[k][0], "u_m_rate_next": u_ms[k][1]}
+            u, state = step(state, y, **extra)
+            us.append(u)
+            states.append(state.data)
+        result[impl] = np.array(us), np.array(states)
+    return result
+
+
+OPTIONS = {
+    "adaptive": {},
+    "robust": {"adaptive": False},
+    "anti-windup": {"anti_windup": True, "u_min": np.full(4, -40.0), "u_max": np.full(4, 40.0)},
+}
+
+
+@pytest.mark.parametrize("n_batch", [None, 1, 7])
+@pytest.mark.parametrize("option", list(OPTIONS))
+def test_compiled_matches_reference_on_random_signals(n_batch, option):
+    """1000 ticks of seeded random outputs of 0.02 (the size of the paper plant's errors early on)."""
+    ctrl = _controller(**OPTIONS[option])
+    rng = np.random.default_rng(7)
+    shape = (4,) if n_batch is None else (n_batch, 4)
+    gains = RiseGains.paper() if n_batch is None else _batch_gains(n_batch)
+    ys = rng.normal(size=(1000, *shape)) * 0.02
+    runs = _run_both(ctrl, rng.normal(size=shape) * 0.02, gains, ys)
+    (u_ref, s_ref), (u_cmp, s_cmp) = runs["reference"], runs["compiled"]
+    assert u_ref.shape == u_cmp.shape == (1000, *shape)
+    _assert_close(u_ref, u_cmp, "u")
+    for name, sl in ctrl._slices.items():
+        _assert_close(s_ref[..., sl], s_cmp[..., sl], name)
+    if option == "anti-windup":
+        assert np.any(np.abs(u_ref) > 40.0)  # the limits were met, so the anti-windup branch ran
+
+
+def test_batch_rows_are_independent_aircraft():
+    """Row i of a batch of 7 flies exactly as a batch of 1 with row i's outputs, gains and reference input:
+    no aircraft sees another (compiled step)."""
+    ctrl = _controller()
+    rng = np.random.default_rng(3)
+    gains = _batch_gains(7)
+    ys = rng.normal(size=(300, 7, 4)) * 0.02
+    y0 = rng.normal(size=(7, 4)) * 0.02
+    u_ms = [(rng.normal(size=(7, 4)), rng.normal(size=(7, 4))) for _ in range(300)]
+    u_batch, s_batch = _run_both(ctrl, y0, gains, ys, u_ms)["compiled"]
+    for i in (0, 3, 6):
+        u_one, s_one = _run_both(ctrl, y0[i:i + 1], [gains[i]], ys[:, i:i + 1],
+                                 [(a[i:i + 1], b[i:i + 1]) for a, b in u_ms])["compiled"]
+        np.testing.assert_array_equal(u_one[:, 0], u_batch[:, i])
+        np.testing.assert_array_equal(s_one[:, 0], s_batch[:, i])
+
+
+def test_environment_selects_the_reference(monkeypatch):
+    monkeypatch.setenv(kernel.ENV_REFERENCE, "1")
+    ctrl = _controller()
+    assert ctrl.implementation == "reference"
+    assert ctrl.step == ctrl.step_reference
+    monkeypatch.delenv(kernel.ENV_REFERENCE)
+    assert _controller().implementation == "compiled"
+
+
+def test_no_numba_means_the_reference():
+    code = ("import sys; sys.modules['numba'] = None\n"
+            "import numpy as np\n"
+            "from controller import RiseController, RiseGains, kernel, paper_reference_model\n"
+            "from cosim.paper_data import C\n"
+            "c = RiseController(C, np.eye(4), paper_reference_model(C), 1e-3)\n"
+            "s = c.initial_state(np.zeros(4), RiseGains.paper())\n"
+            "u, s = c.step(s, np.full(4, 0.01))\n"
+            "print(c.implementation, kernel.unavailable_reason().split(' (')[0], s.k)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
+    assert out.stdout.strip() == "reference numba is not importable 1"
+
+
+def test_a_failing_compiler_falls_back_with_a_warning(monkeypatch):
+    monkeypatch.setattr(kernel, "_compiled", kernel._compiled)  # restored after the test
+    monkeypatch.setattr(kernel, "_reason", kernel._reason)
+
+    def broken(*args):
+        raise RuntimeError("no code generator")
+
+    monkeypatch.setattr(kernel, "batched_step", broken)
+    with pytest.warns(RuntimeWarning, match="no code generator"):
+        ctrl = _controller()
+    assert ctrl.implementation == "reference" and ctrl.step == ctrl.step_reference
+    state = ctrl.initial_state(np.zeros(4), RiseGains.paper())
+    u, _ = ctrl.step(state, np.full(4, 0.01))
+    assert np.all(np.isfinite(u))
