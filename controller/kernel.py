@@ -1,6 +1,6 @@
 """The compiled step of the RISE law: one numba kernel for a whole tick of N aircraft.
 
-`batched_step` is `RiseController.step_reference` written out as loops over aircraft, outputs and
+`_batched_step` is `RiseController.step_reference` written out as loops over aircraft, outputs and
 parameters, compiled by numba (`@njit(cache=True)`, so the compiled code is kept beside this file and a
 later process only loads it). The whole step is one call: each Python-to-numba call costs about 0.3 us,
 so compiling helpers and calling them from Python would cost more than the arithmetic. It agrees with the
@@ -61,9 +61,10 @@ def disable(reason: str) -> None:
     _compiled, _reason = None, reason
 
 
-def batched_step(k, data, gains, y, u_next, u_rate_next, consts, layout):
-    """`_batched_step` compiled: the next state data (N, width)."""
-    return _compiled(k, data, gains, y, u_next, u_rate_next, consts, layout)
+def compiled_step():
+    """`_batched_step` compiled (None when the reference runs): `(k, data, gains, y, u_next, u_rate_next,
+    consts, layout) -> the next state data (N, width)`."""
+    return _compiled
 
 
 def pack_constants(dt_s: float, step_matrix: np.ndarray, d: np.ndarray, gamma_scale: np.ndarray,
@@ -111,7 +112,7 @@ def _batched_step(k, data, gains, y, u_next, u_rate_next, consts, layout):
     u_max = consts[at:at + n_limits * m].reshape((n_limits, m))
 
     new = np.empty_like(data)
-    work = np.zeros(n_in + n_out + 7 * m + 3 * p + m * m)  # the tick's scratch, one allocation
+    work = np.zeros(n_in + n_out + 8 * m + 3 * p + m * m)  # the tick's scratch, one allocation
     v = work[:n_in]
     at = n_in
     out = work[at:at + n_out]
@@ -123,7 +124,8 @@ def _batched_step(k, data, gains, y, u_next, u_rate_next, consts, layout):
     z_hat = work[at + 4 * m:at + 5 * m]
     z_next = work[at + 5 * m:at + 6 * m]
     y_phi = work[at + 6 * m:at + 7 * m]  # stays zero without adaptation
-    at += 7 * m
+    lam_e_dt = work[at + 7 * m:at + 8 * m]
+    at += 8 * m
     y_t_e = work[at:at + p]
     raw = work[at + p:at + 2 * p]
     at += 2 * p
@@ -132,62 +134,56 @@ def _batched_step(k, data, gains, y, u_next, u_rate_next, consts, layout):
     y_col = work[at:at + p]  # Y_k by its one nonzero per column, in row owner[q] (controller.regressor)
     owner = layout[24:24 + p]
     for b in range(n_rows):
-        row = data[b]
-        nrow = new[b]
-        g = gains[b if gains.shape[0] > 1 else 0]
-        un = u_next[b if u_next.shape[0] > 1 else 0]
-        dun = u_rate_next[b if u_rate_next.shape[0] > 1 else 0]
-        lo = u_min[b if n_limits > 1 else 0]
-        hi = u_max[b if n_limits > 1 else 0]
-        gamma = g[3 * m]
-        bound = g[3 * m + 1]
-        tune = g[3 * m + 2] > 0.0
+        gb = b if gains.shape[0] > 1 else 0
+        ub = b if u_next.shape[0] > 1 else 0
+        lb = b if n_limits > 1 else 0
+        gamma = gains[gb, 3 * m]
+        bound = gains[gb, 3 * m + 1]
+        tune = gains[gb, 3 * m + 2] > 0.0
 
         for i in range(m):
-            ei = y[b, i] - row[o_y_m + i]
-            e0 = row[o_e0 + i]
-            lam = g[2 * m + i]
+            ei = y[b, i] - data[b, o_y_m + i]
+            e0 = data[b, o_e0 + i]
+            lam = gains[gb, 2 * m + i]
             e[i] = ei
             if tune:
-                gain_k[i] = g[i] + 0.5 * (ei * ei - e0 * e0) + lam * row[o_sq_int + i]
-                gain_beta[i] = g[m + i] + (abs(ei) - abs(e0)) + lam * row[o_abs_int + i]
+                gain_k[i] = gains[gb, i] + 0.5 * (ei * ei - e0 * e0) + lam * data[b, o_sq_int + i]
+                gain_beta[i] = gains[gb, m + i] + (abs(ei) - abs(e0)) + lam * data[b, o_abs_int + i]
             else:
-                gain_k[i] = g[i]
-                gain_beta[i] = g[m + i]
+                gain_k[i] = gains[gb, i]
+                gain_beta[i] = gains[gb, m + i]
 
         for j in range(n):
-            v[j] = row[o_x_m + j]
+            v[j] = data[b, o_x_m + j]
         for i in range(m):
-            v[n + i] = row[o_u_m + i]
-            v[n + m + i] = row[o_u_m_rate + i]
-            v[n + 2 * m + i] = un[i]
-            v[n + 3 * m + i] = dun[i]
+            v[n + i] = data[b, o_u_m + i]
+            v[n + m + i] = data[b, o_u_m_rate + i]
+            v[n + 2 * m + i] = u_next[ub, i]
+            v[n + 3 * m + i] = u_rate_next[ub, i]
         # out = step_matrix v, summed over c in order; the inner loop over rows is independent (vectorises).
         for r in range(n_out):
             out[r] = 0.0
         for c in range(n_in):
             vc = v[c]
-            col = step_t[c]
             for r in range(n_out):
-                out[r] += col[r] * vc
+                out[r] += step_t[c, r] * vc
 
-        u = nrow[o_u:o_u + m]
         for i in range(m):
-            lam = g[2 * m + i]
-            u[i] = -d[i] * (gain_k[i] * (e[i] - row[o_e0 + i] + lam * row[o_e_int + i]) + row[o_pi + i]
-                               + row[o_y_phi_int + i])
+            lam = gains[gb, 2 * m + i]
+            new[b, o_u + i] = -d[i] * (gain_k[i] * (e[i] - data[b, o_e0 + i] + lam * data[b, o_e_int + i]) + data[b, o_pi + i]
+                               + data[b, o_y_phi_int + i])
 
         if adaptive:
             # z = Y phi_hat from the last row upward (controller.regressor), then Y itself.
             for i in range(m):
                 acc = 0.0
                 for j in range(n_sig):
-                    acc += row[o_phi + i * n_sig + j] * out[n + j]
+                    acc += data[b, o_phi + i * n_sig + j] * out[n + j]
                 z_hat[i] = acc
             slot = n_theta
             for i in range(m):
                 for j in range(i + 1, m):
-                    pu[i, j] = d[i] * d[j] * row[o_phi + slot]
+                    pu[i, j] = d[i] * d[j] * data[b, o_phi + slot]
                     slot += 1
             for i in range(m):
                 z[i] = z_hat[i]
@@ -209,39 +205,45 @@ def _batched_step(k, data, gains, y, u_next, u_rate_next, consts, layout):
                     y_col[slot] = -(d[i] * d[j]) * z[j]
                     slot += 1
 
+            # column q of Y has its nonzero y_col[q] in row owner[q]; Y^T e, the rate sum, the raw estimate
             norm_sq = 0.0
+            first = k == 0
             for q in range(p):
-                i = owner[q]
-                y_t_e[q] = y_col[q] * e[i]
-                rate_sum = row[o_rate_sum + q]
-                if k > 0:
-                    rate_sum = rate_sum + (y_t_e[q] - row[o_y_prev + q] * e[i])
-                nrow[o_rate_sum + q] = rate_sum
-                raw[q] = gamma * gamma_scale[q] * (y_t_e[q] - rate_sum + row[o_lam_int + q])
-                norm_sq += raw[q] * raw[q]
+                ei = e[owner[q]]
+                yq = y_col[q]
+                y_t_e[q] = yq * ei
+                rate_sum = data[b, o_rate_sum + q]
+                if not first:
+                    rate_sum = rate_sum + (y_t_e[q] - data[b, o_y_prev + q] * ei)
+                new[b, o_rate_sum + q] = rate_sum
+                r = gamma * gamma_scale[q] * (y_t_e[q] - rate_sum + data[b, o_lam_int + q])
+                raw[q] = r
+                norm_sq += r * r
             norm = math.sqrt(norm_sq)
             scale = 1.0 if norm <= bound else bound / norm
-            phi_sq = 0.0
             for i in range(m):
                 y_phi[i] = 0.0
+                lam_e_dt[i] = gains[gb, 2 * m + i] * e[i] * dt
+            phi_sq = 0.0
             for q in range(p):
                 i = owner[q]
+                yq = y_col[q]
                 phi_q = raw[q] * scale
-                nrow[o_phi + q] = phi_q
+                new[b, o_phi + q] = phi_q
                 phi_sq += phi_q * phi_q
-                nrow[o_lam_int + q] = row[o_lam_int + q] + y_col[q] * (g[2 * m + i] * e[i] * dt)
-                nrow[o_y_prev + q] = y_col[q]
-                y_phi[i] += y_col[q] * phi_q
-            nrow[o_phi_norm] = math.sqrt(phi_sq)
+                new[b, o_lam_int + q] = data[b, o_lam_int + q] + yq * lam_e_dt[i]
+                new[b, o_y_prev + q] = yq
+                y_phi[i] += yq * phi_q
+            new[b, o_phi_norm] = math.sqrt(phi_sq)
             for i in range(m):
                 y_phi[i] *= dt
         else:
             for q in range(p):
-                nrow[o_y_prev + q] = row[o_y_prev + q]
-                nrow[o_rate_sum + q] = row[o_rate_sum + q]
-                nrow[o_lam_int + q] = row[o_lam_int + q]
-                nrow[o_phi + q] = row[o_phi + q]
-            nrow[o_phi_norm] = row[o_phi_norm]
+                new[b, o_y_prev + q] = data[b, o_y_prev + q]
+                new[b, o_rate_sum + q] = data[b, o_rate_sum + q]
+                new[b, o_lam_int + q] = data[b, o_lam_int + q]
+                new[b, o_phi + q] = data[b, o_phi + q]
+            new[b, o_phi_norm] = data[b, o_phi_norm]
 
         for i in range(m):
             ei = e[i]
@@ -249,22 +251,22 @@ def _batched_step(k, data, gains, y, u_next, u_rate_next, consts, layout):
             pi_step = gain_beta[i] * np.sign(ei) * dt
             y_phi_step = y_phi[i]
             if anti_windup:
-                effect = -d[i] * (gain_k[i] * g[2 * m + i] * e_int_step + pi_step + y_phi_step)
-                if (u[i] > hi[i] and effect > 0.0) or (u[i] < lo[i] and effect < 0.0):
+                effect = -d[i] * (gain_k[i] * gains[gb, 2 * m + i] * e_int_step + pi_step + y_phi_step)
+                if (new[b, o_u + i] > u_max[lb, i] and effect > 0.0) or (new[b, o_u + i] < u_min[lb, i] and effect < 0.0):
                     e_int_step = 0.0
                     pi_step = 0.0
                     y_phi_step = 0.0
-            nrow[o_e_int + i] = row[o_e_int + i] + e_int_step
-            nrow[o_pi + i] = row[o_pi + i] + pi_step
-            nrow[o_y_phi_int + i] = row[o_y_phi_int + i] + y_phi_step
-            nrow[o_abs_int + i] = row[o_abs_int + i] + abs(ei) * dt
-            nrow[o_sq_int + i] = row[o_sq_int + i] + ei * ei * dt
-            nrow[o_k + i] = gain_k[i]
-            nrow[o_beta + i] = gain_beta[i]
-            nrow[o_e0 + i] = row[o_e0 + i]
-            nrow[o_u_m + i] = un[i]
-            nrow[o_u_m_rate + i] = dun[i]
-            nrow[o_y_m + i] = out[n + n_sig + i]
+            new[b, o_e_int + i] = data[b, o_e_int + i] + e_int_step
+            new[b, o_pi + i] = data[b, o_pi + i] + pi_step
+            new[b, o_y_phi_int + i] = data[b, o_y_phi_int + i] + y_phi_step
+            new[b, o_abs_int + i] = data[b, o_abs_int + i] + abs(ei) * dt
+            new[b, o_sq_int + i] = data[b, o_sq_int + i] + ei * ei * dt
+            new[b, o_k + i] = gain_k[i]
+            new[b, o_beta + i] = gain_beta[i]
+            new[b, o_e0 + i] = data[b, o_e0 + i]
+            new[b, o_u_m + i] = u_next[ub, i]
+            new[b, o_u_m_rate + i] = u_rate_next[ub, i]
+            new[b, o_y_m + i] = out[n + n_sig + i]
         for j in range(n):
-            nrow[o_x_m + j] = out[j]
+            new[b, o_x_m + j] = out[j]
     return new

@@ -247,6 +247,7 @@ class RiseController:
         self._packed_for: object = None
         self._packed = np.zeros((0, 3 * m + 3))
         self.implementation = kernel.implementation()
+        self._kernel = kernel.compiled_step()
         if self.implementation == "compiled":
             self._check_compiled()
         # step(state, y_meas, u_m_next=None, u_m_rate_next=None) -> (u, next_state): one tick by the
@@ -335,12 +336,12 @@ class RiseController:
             raise ValueError(f"y_meas must have shape {expected}, got {y_meas.shape}")
         if u_m_next is None and u_m_rate_next is None:
             t_next = (state.k + 1) * self.dt_s
-            u_next, u_rate_next = self.reference.u_m(t_next), self.reference.u_m_rate(t_next)
+            u_next, u_rate_next = self.reference.u_m(t_next).reshape(1, -1), self.reference.u_m_rate(t_next).reshape(1, -1)
         else:
-            u_next, u_rate_next = _reference_pair("u_m_next", u_m_next, u_m_rate_next, self.m,
-                                                  data.shape[0] if state.batched else None)
-        return (data, _rows(y_meas), _rows(u_next), _rows(u_rate_next),
-                self._packed_gains(state.gains, data.shape[0]))
+            u_next, u_rate_next = (_rows(a) for a in _reference_pair("u_m_next", u_m_next, u_m_rate_next, self.m,
+                                                                      data.shape[0] if state.batched else None))
+        gains = self._packed if state.gains is self._packed_for else self._packed_gains(state.gains, data.shape[0])
+        return data, y_meas if state.batched else y_meas.reshape(1, -1), u_next, u_rate_next, gains
 
     def _result(self, state: RiseState, new: np.ndarray) -> tuple[np.ndarray, RiseState]:
         """(u_k, the state at tick k + 1) from the new state array."""
@@ -351,7 +352,7 @@ class RiseController:
                       u_m_rate_next: np.ndarray | None = None) -> tuple[np.ndarray, RiseState]:
         """`step_reference` as one compiled call for the whole batch (`controller.kernel`)."""
         data, y, u_next, u_rate_next, gains = self._inputs(state, y_meas, u_m_next, u_m_rate_next)
-        new = kernel.batched_step(state.k, data, gains, y, u_next, u_rate_next, self._consts, self._layout)
+        new = self._kernel(state.k, data, gains, y, u_next, u_rate_next, self._consts, self._layout)
         return self._result(state, new)
 
     def step_reference(self, state: RiseState, y_meas: np.ndarray, u_m_next: np.ndarray | None = None,

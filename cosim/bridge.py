@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Callable, Protocol
 
 import numpy as np
 
@@ -30,11 +30,13 @@ from controller import RiseGains
 from cosim.environment.gust import GustTracker
 from cosim.environment.noise import SensorNoise
 from cosim.gains import ControllerGains
-from cosim.observer import Observer, Outcome, RunInfo, Status, Tick
+from cosim.observer import TICK_SLICES, Observer, Outcome, RunInfo, Status, Tick
 from cosim.plants.base import Plant
 
 ALPHA_LIMIT_RAD = 0.45
 """The range of alpha over which the stand-in's aerodynamic tables are valid (both plants are held to it)."""
+_T_S, _PHI_NORM, _GUST_MPS, _ALPHA, _ALTITUDE = (TICK_SLICES[name].start for name in (
+    "t_s", "phi_norm", "gust_mps", "alpha_rad", "altitude_m"))
 
 
 class ControllerTelemetry(Protocol):
@@ -122,12 +124,13 @@ class Loop:
 
     def _tick(self, k: int, tick: Tick) -> None:
         plant, ctrl = self.plant, self.controller
-        tick.k, tick.t_s = k, k * self.control_dt_s
+        tick.k = k
+        tick.data[_T_S] = k * self.control_dt_s
         plant.sample(tick)
-        tick.y[:] = plant.outputs()
-        tick.y_ref[:] = ctrl.reference_output(self.state)
-        np.add(tick.y, self.noise.sample(k, tick.y_ref), out=tick.y_meas)
-        np.subtract(tick.y, tick.y_ref, out=tick.e)
+        y_ref = ctrl.reference_output(self.state)
+        tick.y_ref[:] = y_ref
+        np.add(tick.y, self.noise.sample(k, y_ref), out=tick.y_meas)
+        np.subtract(tick.y, y_ref, out=tick.e)
         if self.gains.pending:
             self.state = ctrl.with_gains(self.state, self.gains.apply(k))
         u, self.state = ctrl.step(self.state, tick.y_meas)
@@ -138,37 +141,58 @@ class Loop:
         shown = ctrl.telemetry(self.state)
         tick.K[:] = shown.K
         tick.beta[:] = shown.beta
-        tick.phi_norm = shown.phi_norm
-        gust = self.gust
-        tick.gust_mps = gust.speed_mps
-        np.multiply(gust.unit_ned, gust.speed_mps, out=tick.gust_ned_mps)
+        tick.data[_PHI_NORM] = shown.phi_norm
+        speed = self.gust.speed_mps
+        if speed != tick.data[_GUST_MPS]:  # the tick's arrays keep the last gust; only a change is written
+            tick.data[_GUST_MPS] = speed
+            np.multiply(self.gust.unit_ned, speed, out=tick.gust_ned_mps)
         for obs in self.observers:
             obs.on_tick(tick)
 
     def _step_plant(self, k: int, airspeed_mps: float) -> None:
-        step, gust = self.plant.step, self.gust
-        if gust.gust is None:
+        step = self.plant.step
+        if self.gust.gust is None:
             for _ in range(self.ratio):
                 step()
             return
-        set_wind, wind_at = self.plant.set_wind_ned_mps, gust.wind_ned_mps
-        for n in range(k * self.ratio, (k + 1) * self.ratio):
-            wind = wind_at(n, airspeed_mps)
-            if wind is not self._wind_sent:  # the tracker hands out one array while the air is calm
-                set_wind(wind)
-                self._wind_sent = wind
-            step()
+        self._wind_sent = steps_in_wind(step, self.plant.set_wind_ned_mps, self.gust, k * self.ratio, self.ratio,
+                                        airspeed_mps, self._wind_sent)
+
+
+def steps_in_wind(step: Callable[[], None], set_wind: Callable[[np.ndarray], None], gust: GustTracker,
+                  first_step: int, n_steps: int, airspeed_mps: float, sent: np.ndarray | None) -> np.ndarray | None:
+    """`n_steps` plant steps from FDM step `first_step`, the gust wind updated before each from the distance
+    flown at `airspeed_mps`; a wind is sent only when it is not the one `sent` last (the tracker hands out
+    one array while the air is calm). Returns the wind sent last."""
+    for n in range(first_step, first_step + n_steps):
+        wind = gust.wind_ned_mps(n, airspeed_mps)
+        if wind is not sent:
+            set_wind(wind)
+            sent = wind
+        step()
+    return sent
 
 
 def _divergence(tick: Tick) -> str:
-    """Why the run must stop, or '' when it may go on."""
-    if not (all(map(math.isfinite, tick.y.tolist())) and all(map(math.isfinite, tick.u_cmd.tolist()))):
+    d = tick.data
+    return divergence_reason(tick.y.tolist() + tick.u_cmd.tolist(), d[_ALPHA], d[_ALTITUDE])
+
+
+def divergence_reason(signals: list[float], alpha_rad: float, altitude_m: float) -> str:
+    """Why a run must stop, or '' when it may go on: `signals` are the outputs y and the command u_cmd."""
+    if not _all_finite(signals):
         return "a signal is not finite (NaN or inf)"
-    if abs(tick.alpha_rad) > ALPHA_LIMIT_RAD:
-        return f"alpha = {tick.alpha_rad:.3f} rad is outside the aero model's range of +/-{ALPHA_LIMIT_RAD} rad"
-    if tick.altitude_m < 0.0:
-        return f"altitude {tick.altitude_m:.1f} m is below the ground"
+    if abs(alpha_rad) > ALPHA_LIMIT_RAD:
+        return f"alpha = {alpha_rad:.3f} rad is outside the aero model's range of +/-{ALPHA_LIMIT_RAD} rad"
+    if altitude_m < 0.0:
+        return f"altitude {altitude_m:.1f} m is below the ground"
     return ""
+
+
+def _all_finite(values: list[float]) -> bool:
+    """No NaN or inf among `values`: a finite sum proves it (one inf or NaN makes any sum inf or NaN);
+    only a sum that overflowed needs the value-by-value look."""
+    return math.isfinite(sum(values)) or all(map(math.isfinite, values))
 
 
 def _sleep_until(wall_s: float) -> None:

@@ -54,18 +54,26 @@ def nominal_sign_matrix(model: LinearModel) -> np.ndarray:
     return sdu_decompose(paper_data.C @ model.B)[1]
 
 
+def build_controller(config: FlightConfig, model: LinearModel) -> RiseController:
+    """The control law `config` names, told only C, the reference model and D of the nominal `model`."""
+    return RiseController(C=paper_data.C, D=nominal_sign_matrix(model), reference=paper_reference_model(paper_data.C),
+                          dt_s=config.control_dt_s, adaptive=config.adaptive)
+
+
+def controller_gains(config: FlightConfig, model: LinearModel) -> ControllerGains:
+    """`config.gains` as the table a ground station sets, with the ranges of the nominal `model`."""
+    return ControllerGains(config.gains, gain_ranges(config.control_dt_s, nominal_input_gain(paper_data.C @ model.B)))
+
+
 def build_loop(config: FlightConfig, observers: Sequence[Observer]) -> tuple[Loop, Recorder]:
     """The loop of one flight, with a `Recorder` appended to the observers."""
     model = load_linear_model(config.aircraft)
     plant = build_plant(config, model)
-    controller = RiseController(C=paper_data.C, D=nominal_sign_matrix(model),
-                                reference=paper_reference_model(paper_data.C), dt_s=config.control_dt_s,
-                                adaptive=config.adaptive)
+    controller = build_controller(config, model)
     state = controller.initial_state(plant.outputs(), config.gains)
     recorder = Recorder()
-    ranges = gain_ranges(config.control_dt_s, nominal_input_gain(paper_data.C @ model.B))
-    loop = Loop(plant=plant, controller=controller, state=state, gains=ControllerGains(config.gains, ranges),
-                noise=SensorNoise(config.snr_array(), config.n_ticks, config.seed),
+    loop = Loop(plant=plant, controller=controller, state=state, gains=controller_gains(config, model),
+                noise=SensorNoise(config.snr_array(), config.seed),
                 gust=GustTracker(config.gust, plant.dt_s),
                 control_dt_s=config.control_dt_s, ratio=config.ratio,
                 n_ticks=config.n_ticks, observers=[*observers, recorder], speed=config.speed)

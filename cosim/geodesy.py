@@ -2,28 +2,35 @@
 headings in that frame drawn without jumps (`continuous_heading_deg`).
 
 A spherical earth of radius 6 371 km; good to centimetres over the few kilometres of a flight.
+`LocalFrame` holds a home point's factors, so a conversion per tick is a few float operations.
 """
+
+import math
 
 import numpy as np
 
 EARTH_RADIUS_M = 6_371_000.0
+RAD_PER_DEG = math.pi / 180.0
+DEG_PER_RAD = 180.0 / math.pi
 
 
-def ned_from_geodetic(home_lat_deg: float, home_lon_deg: float, lat_deg: float, lon_deg: float,
-                      altitude_m: float) -> tuple[float, float, float]:
-    """`(north_m, east_m, down_m)` of a point relative to home at sea level (down = -altitude)."""
-    north = np.radians(lat_deg - home_lat_deg) * EARTH_RADIUS_M
-    east = np.radians(lon_deg - home_lon_deg) * EARTH_RADIUS_M * np.cos(np.radians(home_lat_deg))
-    return float(north), float(east), -altitude_m
+class LocalFrame:
+    """The NED frame at `home_lat_deg`, `home_lon_deg` (sea level)."""
 
+    def __init__(self, home_lat_deg: float, home_lon_deg: float) -> None:
+        self.home_lat_deg, self.home_lon_deg = float(home_lat_deg), float(home_lon_deg)
+        self._cos_home = math.cos(self.home_lat_deg * RAD_PER_DEG)
 
-def geodetic_from_ned(home_lat_deg: float, home_lon_deg: float, north_m: float,
-                      east_m: float) -> tuple[float, float]:
-    """`(lat_deg, lon_deg)` of a point `north_m`, `east_m` from home."""
-    lat = home_lat_deg + np.degrees(north_m / EARTH_RADIUS_M)
-    lon = home_lon_deg + np.degrees(east_m / (EARTH_RADIUS_M * np.cos(np.radians(home_lat_deg))))
-    return float(lat), float(lon)
+    def ned(self, lat_deg: float, lon_deg: float, altitude_m: float) -> tuple[float, float, float]:
+        """`(north_m, east_m, down_m)` of a point (down = -altitude)."""
+        north = (lat_deg - self.home_lat_deg) * RAD_PER_DEG * EARTH_RADIUS_M
+        east = (lon_deg - self.home_lon_deg) * RAD_PER_DEG * EARTH_RADIUS_M * self._cos_home
+        return north, east, -altitude_m
 
+    def geodetic(self, north_m: float, east_m: float) -> tuple[float, float]:
+        """`(lat_deg, lon_deg)` of a point `north_m`, `east_m` from home."""
+        return (self.home_lat_deg + north_m / EARTH_RADIUS_M * DEG_PER_RAD,
+                self.home_lon_deg + east_m / (EARTH_RADIUS_M * self._cos_home) * DEG_PER_RAD)
 
 
 def continuous_heading_deg(yaw_rad: np.ndarray, previous_deg: float | None = None) -> np.ndarray:

@@ -16,55 +16,81 @@ Vector slots:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Literal, Protocol
 
 import numpy as np
 
 
-def _zeros(n: int, dtype=float):
-    """A dataclass field defaulting to a fresh `np.zeros(n)`."""
-    return field(default_factory=lambda: np.zeros(n, dtype=dtype))
+TICK_FIELDS = (
+    ("t_s", 0), ("y_meas", 4), ("y_ref", 4), ("e", 4), ("u_cmd", 4), ("u_applied", 4),
+    ("K", 4), ("beta", 4), ("phi_norm", 0), ("gust_ned_mps", 3), ("gust_mps", 0),
+    # the plant's block (`PLANT_FIELDS`): its outputs and telemetry, which its `sample` writes in one go
+    ("y", 4), ("airspeed_mps", 0), ("alpha_rad", 0), ("beta_rad", 0), ("rates_body_rps", 3),
+    ("roll_rad", 0), ("pitch_rad", 0), ("yaw_rad", 0), ("altitude_m", 0), ("lat_deg", 0), ("lon_deg", 0),
+    ("velocity_ned_mps", 3), ("accel_body_mps2", 3), ("wind_ned_mps", 3), ("throttle_frac", 0),
+    ("groundspeed_mps", 0), ("climb_rate_mps", 0), ("position_ned_m", 3),
+)
+"""The float fields of a `Tick`, in their order in `Tick.data`: (name, width; 0 for a scalar).
+
+Units and frames: `t_s` s; `phi_norm` the norm of the parameter estimate; `gust_ned_mps` the 1-cos gust
+now (NED, m/s; a downdraft is +down) and `gust_mps` its magnitude (m/s, >= 0: what the gust metrics key on,
+whatever the direction); `wind_ned_mps` the wind the plant applied over its last step (NED, m/s; JSBSim's
+own total wind); `rates_body_rps` `[p, q, r]`; `accel_body_mps2` the specific force at the CG (body x, y,
+z); `velocity_ned_mps` and `position_ned_m` NED from home; `altitude_m` above sea level; `lat_deg`,
+`lon_deg` geodetic; `throttle_frac` in [0, 1]."""
 
 
-@dataclass
+def _offsets(fields) -> dict[str, slice]:
+    out, at = {}, 0
+    for name, width in fields:
+        out[name] = slice(at, at + max(width, 1))
+        at += max(width, 1)
+    return out
+
+
+TICK_SLICES = _offsets(TICK_FIELDS)
+"""Where each field lives in `Tick.data` (a scalar takes one slot)."""
+TICK_WIDTH = max(s.stop for s in TICK_SLICES.values())
+PLANT_FIELDS = slice(TICK_SLICES["y"].start, TICK_WIDTH)
+"""The plant's block of `Tick.data`: y through position_ned_m, in `TICK_FIELDS` order."""
+PLANT_FIELD_NAMES = tuple(name for name, _ in TICK_FIELDS[[n for n, _ in TICK_FIELDS].index("y"):])
+
+
+def _scalar(name: str):
+    i = TICK_SLICES[name].start
+
+    def get(self) -> float:
+        return float(self.data[i])
+
+    def put(self, value: float) -> None:
+        self.data[i] = value
+
+    return property(get, put, doc=f"`data[{i}]`")
+
+
 class Tick:
-    """The loop's state after controller tick `k` (time `t_s = k * dt_s`). Reused between calls."""
+    """The loop's state after controller tick `k` (time `t_s = k * dt_s`). Reused between calls.
 
-    k: int = 0
-    t_s: float = 0.0
-    y: np.ndarray = _zeros(4)
-    y_meas: np.ndarray = _zeros(4)
-    y_ref: np.ndarray = _zeros(4)
-    e: np.ndarray = _zeros(4)
-    u_cmd: np.ndarray = _zeros(4)
-    u_applied: np.ndarray = _zeros(4)
-    saturated: np.ndarray = _zeros(4, bool)
-    K: np.ndarray = _zeros(4)
-    beta: np.ndarray = _zeros(4)
-    phi_norm: float = 0.0
-    gust_ned_mps: np.ndarray = _zeros(3)
-    """The 1-cos gust now (NED, m/s; a downdraft is +down)."""
-    gust_mps: float = 0.0
-    """Its magnitude (m/s, >= 0): what the gust metrics key on, whatever the direction."""
-    wind_ned_mps: np.ndarray = _zeros(3)
-    """The wind the plant applied over its last step (NED, m/s; JSBSim's own total wind)."""
-    alpha_rad: float = 0.0
-    beta_rad: float = 0.0
-    airspeed_mps: float = 0.0
-    groundspeed_mps: float = 0.0
-    altitude_m: float = 0.0
-    climb_rate_mps: float = 0.0
-    roll_rad: float = 0.0
-    pitch_rad: float = 0.0
-    yaw_rad: float = 0.0
-    rates_body_rps: np.ndarray = _zeros(3)
-    accel_body_mps2: np.ndarray = _zeros(3)
-    position_ned_m: np.ndarray = _zeros(3)
-    velocity_ned_mps: np.ndarray = _zeros(3)
-    lat_deg: float = 0.0
-    lon_deg: float = 0.0
-    throttle_frac: float = 0.0
+    Every float field (`TICK_FIELDS`) lives in one array, `data`: vectors are views of it, scalars are
+    properties reading and writing it; so a recorder keeps a tick with one row copy. `k` is an int and
+    `saturated` (4, bool: the input was clipped) an array of its own.
+    """
+
+    __slots__ = ("k", "data", "saturated", *(name for name, width in TICK_FIELDS if width))
+
+    def __init__(self) -> None:
+        self.k = 0
+        self.data = np.zeros(TICK_WIDTH)
+        self.saturated = np.zeros(4, dtype=bool)
+        for name, width in TICK_FIELDS:
+            if width:
+                setattr(self, name, self.data[TICK_SLICES[name]])
+
+
+for _name, _width in TICK_FIELDS:
+    if not _width:
+        setattr(Tick, _name, _scalar(_name))
 
 
 GainOutcome = Literal["accepted", "refused"]

@@ -12,17 +12,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cosim.observer import Outcome, RunInfo, Tick
+from cosim.observer import TICK_FIELDS, TICK_SLICES, TICK_WIDTH, Outcome, RunInfo, Tick
 
-CHANNELS = {
-    "t_s": ("t_s", 0), "y": ("y", 4), "y_meas": ("y_meas", 4), "y_ref": ("y_ref", 4), "e": ("e", 4),
-    "u_cmd": ("u_cmd", 4), "u_applied": ("u_applied", 4), "saturated": ("saturated", 4),
-    "K": ("K", 4), "beta": ("beta", 4), "phi_norm": ("phi_norm", 0),
-    "gust_ned_mps": ("gust_ned_mps", 3), "gust_mps": ("gust_mps", 0), "wind_ned_mps": ("wind_ned_mps", 3), "alpha_rad": ("alpha_rad", 0),
-    "airspeed_mps": ("airspeed_mps", 0), "altitude_m": ("altitude_m", 0),
-    "position_ned_m": ("position_ned_m", 3),
-}
-"""Channel name -> (Tick attribute, width; 0 for a scalar)."""
+CHANNELS = (
+    "t_s", "y", "y_meas", "y_ref", "e", "u_cmd", "u_applied", "saturated", "K", "beta", "phi_norm",
+    "gust_ned_mps", "gust_mps", "wind_ned_mps", "alpha_rad", "airspeed_mps", "altitude_m", "position_ned_m",
+    "attitude_rad",
+)
+"""The channels of a `Recording`: `Tick` fields, and `attitude_rad` = `[roll, pitch, yaw]`."""
+_WIDTH = dict(TICK_FIELDS)
+_ATTITUDE = [TICK_SLICES[name].start for name in ("roll_rad", "pitch_rad", "yaw_rad")]
 
 
 @dataclass
@@ -41,27 +40,29 @@ class Recording:
 
 
 class Recorder:
-    """An observer that keeps the whole trace in memory (about 0.5 kB per tick)."""
+    """An observer that keeps the whole trace in memory: each tick is one row copy of `Tick.data` into a
+    preallocated array (0.5 kB per tick), plus its saturation flags. The channels are views of that array."""
 
     def __init__(self):
         self.recording: Recording | None = None
 
     def on_start(self, run: RunInfo) -> None:
-        self._arrays = {name: np.zeros((run.n_ticks, width) if width else run.n_ticks,
-                                       dtype=bool if name == "saturated" else float)
-                        for name, (_, width) in CHANNELS.items()}
-        self._attitude = self._arrays["attitude_rad"] = np.zeros((run.n_ticks, 3))
-        self._slots = [(self._arrays[name], attr) for name, (attr, _) in CHANNELS.items()]
+        self._rows = np.zeros((run.n_ticks, TICK_WIDTH))
+        self._saturated = np.zeros((run.n_ticks, 4), dtype=bool)
         self._run = run
         self._n = 0
 
     def on_tick(self, tick: Tick) -> None:
         k = self._n
-        for array, attr in self._slots:
-            array[k] = getattr(tick, attr)
-        self._attitude[k] = (tick.roll_rad, tick.pitch_rad, tick.yaw_rad)
+        self._rows[k] = tick.data
+        self._saturated[k] = tick.saturated
         self._n = k + 1
 
     def on_end(self, outcome: Outcome) -> None:
-        self.recording = Recording({name: a[: self._n] for name, a in self._arrays.items()},
-                                   outcome=outcome, run=self._run)
+        rows = self._rows[: self._n]
+        channels = {"saturated": self._saturated[: self._n], "attitude_rad": rows[:, _ATTITUDE]}
+        for name in CHANNELS:
+            if name not in channels:
+                sl = TICK_SLICES[name]
+                channels[name] = rows[:, sl] if _WIDTH[name] else rows[:, sl.start]
+        self.recording = Recording(channels, outcome=outcome, run=self._run)

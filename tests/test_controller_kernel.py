@@ -118,13 +118,11 @@ def test_no_numba_means_the_reference():
 
 
 def test_a_failing_compiler_falls_back_with_a_warning(monkeypatch):
-    monkeypatch.setattr(kernel, "_compiled", kernel._compiled)  # restored after the test
-    monkeypatch.setattr(kernel, "_reason", kernel._reason)
-
     def broken(*args):
         raise RuntimeError("no code generator")
 
-    monkeypatch.setattr(kernel, "batched_step", broken)
+    monkeypatch.setattr(kernel, "_compiled", broken)  # both restored after the test
+    monkeypatch.setattr(kernel, "_reason", "")
     with pytest.warns(RuntimeWarning, match="no code generator"):
         ctrl = _controller()
     assert ctrl.implementation == "reference" and ctrl.step == ctrl.step_reference

@@ -32,7 +32,7 @@ def test_tracker_starts_on_time_and_integrates_distance():
 def test_noise_has_the_requested_snr_and_repeats_with_its_seed():
     n = 200_000
     y_ref = np.array([0.0, 0.5, 0.2, 0.1])
-    noise = SensorNoise(np.array([np.inf, 20.0, 10.0, 0.0]), n, seed=3)
+    noise = SensorNoise(np.array([np.inf, 20.0, 10.0, 0.0]), seed=3)
     draws = np.array([noise.sample(k, y_ref) for k in range(n)])
     power = y_ref ** 2
     measured_snr = 10 * np.log10(power[1:] / np.var(draws[:, 1:], axis=0))
@@ -40,5 +40,5 @@ def test_noise_has_the_requested_snr_and_repeats_with_its_seed():
     np.testing.assert_allclose(measured_snr, [20.0, 10.0, 0.0], atol=0.1)
     assert np.all(draws[:, 0] == 0.0)  # inf dB: no noise at all
     assert abs(np.mean(draws[:, 1])) < 5 * 0.05 / np.sqrt(n)  # zero mean within 5 standard errors
-    again = SensorNoise(np.array([np.inf, 20.0, 10.0, 0.0]), n, seed=3)
+    again = SensorNoise(np.array([np.inf, 20.0, 10.0, 0.0]), seed=3)
     np.testing.assert_array_equal(draws[:100], [again.sample(k, y_ref) for k in range(100)])

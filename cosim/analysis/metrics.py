@@ -1,4 +1,5 @@
-"""The figures a flight is judged by, computed from its recording.
+"""The figures a flight is judged by: from its recording (`summarize`), or online, tick by tick, for a fleet
+of flights that keeps no traces (`FleetMetrics`, memory growing with the number of flights only).
 
 - `rms_error`: root mean square of the true tracking error `e = y - y_ref` over the whole run, per output.
 - `max_steady_state_error`: max |e| over the steady-state window, the last `FlightConfig.window_s` seconds
@@ -15,14 +16,19 @@
   whether the flight is `degraded`: it left the envelope at or after an accepted gain change.
   `completed` only says the flight flew its whole duration; `degraded` says whether a change made from the
   ground broke its tracking (exit codes: README, "Watching and talking to a flight").
+- `mse`: the mean of e^2 over all four outputs and every tick (the paper's Table 3).
 Errors use the true outputs, not the noisy measurements the controller sees.
 """
 
 from __future__ import annotations
 
+from typing import Sequence
+
 import numpy as np
 
+from cosim.compiled import jit
 from cosim.config import FlightConfig
+from cosim.observer import Outcome
 from cosim.recorder import Recording
 from cosim.slots import INPUT_NAMES, OUTPUT_NAMES
 
@@ -107,33 +113,136 @@ def _per(names, values) -> dict:
     return {name: (None if v is None else float(v)) for name, v in zip(names, values)}
 
 
-def summarize(recording: Recording, config: FlightConfig, wall_s: float) -> dict:
-    e, t_s = recording["e"], recording["t_s"]
-    window = steady_state_mask(t_s, config)
-    sim_s = len(recording) * config.control_dt_s
-    max_ss = np.max(np.abs(e[window]), axis=0) if window.any() else [None] * 4
-    outcome = recording.outcome
-    settling = gust_settling_s(recording, int(round(SETTLE_HOLD_S / config.control_dt_s)))
+def _summary(config: FlightConfig, outcome: Outcome, n_ticks: int, wall_s: float, rms, max_ss, mse: float,
+             effort_rms, saturated_share, gust_peak_mps: float, settling, gust_error, envelope: dict | None) -> dict:
+    """The summary dict (the keys of `summarize`) from the per-output figures."""
+    sim_s = n_ticks * config.control_dt_s
     return {
         "status": outcome.status,
         "message": outcome.message,
         "sim_time_s": sim_s,
         "steady_window_s": [config.duration_s - config.window_s, config.duration_s],
-        "rms_error": _per(OUTPUT_NAMES, np.sqrt(np.mean(e ** 2, axis=0))),
+        "rms_error": _per(OUTPUT_NAMES, rms),
         "max_steady_state_error": _per(OUTPUT_NAMES, max_ss),
-        "control_effort_rms": _per(INPUT_NAMES, np.sqrt(np.mean(recording["u_applied"] ** 2, axis=0))),
-        "saturation_pct": _per(INPUT_NAMES, 100.0 * np.mean(recording["saturated"], axis=0)),
+        "mse": mse,
+        "control_effort_rms": _per(INPUT_NAMES, effort_rms),
+        "saturation_pct": _per(INPUT_NAMES, 100.0 * saturated_share),
         "gust_start_s": None if config.gust is None else config.gust.start_s,
-        "gust_peak_mps": float(np.max(recording["gust_mps"], initial=0.0)),
+        "gust_peak_mps": gust_peak_mps,
         "gust_settling_s": None if settling is None else _per(OUTPUT_NAMES, settling),
-        "gust_peak_error": None if settling is None else _per(OUTPUT_NAMES, gust_peak_error(recording)),
+        "gust_peak_error": None if settling is None else _per(OUTPUT_NAMES, gust_error),
         "settle_bounds": _per(OUTPUT_NAMES, SETTLE_BOUNDS),
         "wall_s": wall_s,
         "realtime_factor": sim_s / wall_s if wall_s > 0 else None,
-        "envelope": envelope_report(recording, config.control_dt_s),
+        "envelope": envelope,
         "gain_changes": [vars(c) for c in outcome.gain_changes],
         "refused_gain_changes_unrecorded": outcome.refused_unrecorded,
     }
+
+
+def summarize(recording: Recording, config: FlightConfig, wall_s: float) -> dict:
+    e, t_s = recording["e"], recording["t_s"]
+    window = steady_state_mask(t_s, config)
+    max_ss = np.max(np.abs(e[window]), axis=0) if window.any() else [None] * 4
+    settling = gust_settling_s(recording, int(round(SETTLE_HOLD_S / config.control_dt_s)))
+    return _summary(config, recording.outcome, len(recording), wall_s, np.sqrt(np.mean(e ** 2, axis=0)), max_ss,
+                    float(np.mean(e ** 2)), np.sqrt(np.mean(recording["u_applied"] ** 2, axis=0)),
+                    np.mean(recording["saturated"], axis=0), float(np.max(recording["gust_mps"], initial=0.0)),
+                    settling, None if settling is None else gust_peak_error(recording),
+                    envelope_report(recording, config.control_dt_s))
+
+
+class FleetMetrics:
+    """The figures of `summarize` for N flights, accumulated tick by tick (no traces kept).
+
+    `update` takes the tick's true errors e (N, 4), applied inputs (N, 4), saturation flags (N, 4), gust
+    magnitudes (N,) and which flights flew this tick (N,); `summary(i, ...)` is flight i's summary dict, with
+    `envelope` None (it judges gain changes made from the ground, and a fleet has no ground station).
+    The definitions are those of the module docstring and of `summarize`, tick for tick; the accumulation
+    is one compiled call per tick (`_update`) over packed columns (below).
+    """
+
+    def __init__(self, configs: Sequence[FlightConfig]):
+        n = len(configs)
+        self._dt = configs[0].control_dt_s
+        self._sums = np.zeros((n, _SUMS_WIDTH))
+        self._sums[:, _MAX_SS:_MAX_SS + 4] = -np.inf
+        self._sums[:, _WINDOW_FROM] = [c.duration_s - c.window_s - 0.5 * c.control_dt_s for c in configs]
+        self._counts = np.zeros((n, _COUNTS_WIDTH), dtype=np.int64)
+        self._counts[:, _GUST_START] = -1
+        self._counts[:, _SETTLED:_SETTLED + 4] = -1
+        self._counts[:, _HOLD] = [int(round(SETTLE_HOLD_S / c.control_dt_s)) for c in configs]
+
+    def update(self, k: int, e: np.ndarray, u_applied: np.ndarray, saturated: np.ndarray, gust_mps: np.ndarray,
+               flying: np.ndarray) -> None:
+        _update(k, self._dt, e, u_applied, saturated, gust_mps, flying, SETTLE_BOUNDS, self._sums, self._counts)
+
+    @property
+    def ticks(self) -> np.ndarray:
+        """Ticks flown per flight (N,)."""
+        return self._counts[:, _TICKS]
+
+    def summary(self, i: int, config: FlightConfig, outcome: Outcome, wall_s: float) -> dict:
+        """Flight i's summary, with the keys of `summarize`."""
+        sums, counts = self._sums[i], self._counts[i]
+        n = int(counts[_TICKS])
+        max_ss = sums[_MAX_SS:_MAX_SS + 4]
+        start = int(counts[_GUST_START])
+        settling = None
+        if start >= 0:
+            dt = self._dt
+            settled = counts[_SETTLED:_SETTLED + 4].tolist()
+            settling = np.array([None if s < 0 else s * dt - start * dt for s in settled], dtype=object)
+        sum_e2 = sums[_SUM_E2:_SUM_E2 + 4]
+        return _summary(config, outcome, n, wall_s, np.sqrt(sum_e2 / n),
+                        [None] * 4 if np.isneginf(max_ss).all() else max_ss, float(sum_e2.sum() / (4 * n)),
+                        np.sqrt(sums[_SUM_U2:_SUM_U2 + 4] / n), counts[_SATURATED:_SATURATED + 4] / n,
+                        float(sums[_GUST_PEAK]), settling, sums[_GUST_ERROR:_GUST_ERROR + 4] if start >= 0 else None,
+                        None)
+
+
+# Column starts of the packed figures, per flight. Floats (`_sums`): sum e^2 (4), sum u_applied^2 (4), max |e|
+# in the window (4), max |e| from the gust's onset to its last gusty tick (4), the same to now (4), the largest
+# gust (1), the window's first time in s (1). Ints (`_counts`): ticks flown (1), saturated ticks per input (4),
+# the gust's first tick, -1 before (1), the start of the current run of |e| < bound (4), the first tick of the
+# first such run of `hold` ticks, -1 before (4), `hold` (1).
+_SUM_E2, _SUM_U2, _MAX_SS, _GUST_ERROR, _GUST_ERROR_NOW, _GUST_PEAK, _WINDOW_FROM, _SUMS_WIDTH = 0, 4, 8, 12, 16, 20, 21, 22
+_TICKS, _SATURATED, _GUST_START, _QUIET_FROM, _SETTLED, _HOLD, _COUNTS_WIDTH = 0, 1, 5, 6, 10, 14, 15
+
+
+@jit
+def _update(k, dt, e, u_applied, saturated, gust_mps, flying, bounds, sums, counts):
+    """One tick of every flight's figures (columns as laid out above)."""
+    for i in range(e.shape[0]):
+        if not flying[i]:
+            continue
+        counts[i, _TICKS] += 1
+        in_window = k * dt >= sums[i, _WINDOW_FROM]
+        gusty = gust_mps[i] != 0.0
+        if gust_mps[i] > sums[i, _GUST_PEAK]:
+            sums[i, _GUST_PEAK] = gust_mps[i]
+        if gusty and counts[i, _GUST_START] < 0:
+            counts[i, _GUST_START] = k
+            for j in range(4):
+                counts[i, _QUIET_FROM + j] = k  # the onset starts the first quiet run
+        after = counts[i, _GUST_START] >= 0
+        for j in range(4):
+            ej = e[i, j]
+            abs_e = abs(ej)
+            sums[i, _SUM_E2 + j] += ej * ej
+            sums[i, _SUM_U2 + j] += u_applied[i, j] * u_applied[i, j]
+            counts[i, _SATURATED + j] += saturated[i, j]
+            if in_window and abs_e > sums[i, _MAX_SS + j]:
+                sums[i, _MAX_SS + j] = abs_e
+            if after:
+                if abs_e > sums[i, _GUST_ERROR_NOW + j]:
+                    sums[i, _GUST_ERROR_NOW + j] = abs_e
+                if gusty:
+                    sums[i, _GUST_ERROR + j] = sums[i, _GUST_ERROR_NOW + j]
+                if abs_e >= bounds[j]:
+                    counts[i, _QUIET_FROM + j] = k + 1
+                elif counts[i, _SETTLED + j] < 0 and k + 1 - counts[i, _QUIET_FROM + j] >= counts[i, _HOLD]:
+                    counts[i, _SETTLED + j] = counts[i, _QUIET_FROM + j]
 
 
 def seconds_text(t_s: float) -> str:
@@ -183,7 +292,7 @@ def _input_lines(summary: dict) -> list[str]:
 
 def _envelope_lines(summary: dict) -> list[str]:
     envelope = summary["envelope"]
-    if not envelope["degraded"]:
+    if envelope is None or not envelope["degraded"]:
         return []
     return [f"DEGRADED: tracking left the envelope at t = {envelope['first_exit_s']:.2f} s, after the "
             f"gain change accepted at t = {envelope['first_accepted_change_s']:.2f} s"]

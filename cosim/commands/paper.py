@@ -137,4 +137,4 @@ def _settings(base: cfg.FlightConfig, args, wall_s: float) -> dict:
             "duration_s": DURATION_S, "steady_window_s": [DURATION_S - STEADY_WINDOW_S, DURATION_S],
             "gust_start_s": GUST_START_S, "snr_db": list(base.snr_db),
             "initial_spread_half_width": dict(zip(STATE_NAMES, X0_SPREAD.tolist())),
-            "integrator": "RK4 with zero-order-hold input", "wall_s": wall_s}
+            "integrator": "exact linear part, ETDRK4 for f, zero-order-hold input", "wall_s": wall_s}

@@ -65,6 +65,11 @@ class GustTracker:
         self._calm = self.unit_ned * 0.0
         self._calm.flags.writeable = False
 
+    @property
+    def finished(self) -> bool:
+        """The gust has passed (or there is none): from now on the wind is calm whatever is flown."""
+        return self.gust is None or self.distance_m > 2.0 * self.gust.length_m
+
     def wind_ned_mps(self, fdm_step: int, airspeed_mps: float) -> np.ndarray:
         """Wind to apply over FDM step `fdm_step` (integer), given the current airspeed. Outside the gust it
         is one and the same read-only zero array, so a caller may skip re-sending an unchanged wind."""

@@ -60,6 +60,23 @@ _SAMPLED = (
 )
 
 
+_FLIGHT_STATE = ("velocities/q-rad_sec", "velocities/vt-fps", "velocities/p-rad_sec", "velocities/r-rad_sec",
+                 "aero/alpha-rad", "position/h-sl-ft")
+_FLIGHT_STATE_SI = np.array([1.0, M_PER_FT, 1.0, 1.0, 1.0, M_PER_FT])
+
+
+def flight_state_si(raw: list[float]) -> np.ndarray:
+    """N aircraft's raw flight-state readings (`JSBSimFDM.flight_state_readers`, six per aircraft, one flat
+    list) in SI: (N, 6) `[q_rps, airspeed_mps, p_rps, r_rps, alpha_rad, altitude_m]`."""
+    return np.array(raw).reshape(-1, 6) * _FLIGHT_STATE_SI
+
+
+def controls_norm(u_si: np.ndarray) -> np.ndarray:
+    """JSBSim's normalised commands for absolute `u_si` (..., 4) `[elevator_rad, thrust_n, aileron_rad,
+    rudder_rad]` (the FCS gains of the aircraft XML)."""
+    return u_si * _CMD_PER_SI
+
+
 @contextlib.contextmanager
 def _quiet_stdout():
     """Silence JSBSim's C++ console messages (its trim prints even at debug level 0)."""
@@ -126,9 +143,13 @@ class JSBSimFDM:
         manager = self._fdm.get_property_manager()
         self._nodes = {name: manager.get_node(name, True) for name in
                        (*_SAMPLED, *_CONTROL_CMDS, *_TRIM_CMDS, *_CONTROL_POS)}
-        self._sampled = [self._nodes[name] for name in _SAMPLED]
-        self._cmd_nodes = [self._nodes[name] for name in _CONTROL_CMDS]
-        self._wind_nodes = [manager.get_node(f"atmosphere/wind-{axis}-fps", True) for axis in ("north", "east", "down")]
+        # bound methods of the cached property nodes: the per-tick path never looks a property up by name
+        self._read_sampled = [self._nodes[name].get_double_value for name in _SAMPLED]
+        self._read_flight_state = [self._nodes[name].get_double_value for name in _FLIGHT_STATE]
+        self._write_cmds = [self._nodes[name].set_double_value for name in _CONTROL_CMDS]
+        self._write_wind = [manager.get_node(f"atmosphere/wind-{axis}-fps", True).set_double_value
+                            for axis in ("north", "east", "down")]
+        self._run = self._fdm.run
         self._fdm.load_ic(RESET_NAME, True)
         self._fdm.run_ic()
 
@@ -204,13 +225,17 @@ class JSBSimFDM:
 
     def set_controls_si(self, u_si: np.ndarray) -> None:
         """Absolute `[elevator_rad, thrust_n, aileron_rad, rudder_rad]` from the next step; the caller clips."""
-        for node, value in zip(self._cmd_nodes, (np.asarray(u_si, dtype=float) * _CMD_PER_SI).tolist()):
-            node.set_double_value(value)
+        self.set_commands_norm(controls_norm(np.asarray(u_si, dtype=float)).tolist())
+
+    def set_commands_norm(self, commands: list[float]) -> None:
+        """JSBSim's normalised commands (`controls_norm` of the absolute SI controls) from the next step."""
+        for write, value in zip(self._write_cmds, commands):
+            write(value)
 
     def set_wind_ned_mps(self, wind_ned_mps) -> None:
         """Steady wind (north, east, down; a downdraft is +down), m/s, applied from the next step."""
-        for node, value in zip(self._wind_nodes, np.asarray(wind_ned_mps, dtype=float).tolist()):
-            node.set_double_value(value / M_PER_FT)
+        for write, value in zip(self._write_wind, np.asarray(wind_ned_mps, dtype=float).tolist()):
+            write(value / M_PER_FT)
 
     def set_turbulence(self, level: str | None, seed: int) -> None:
         """None (off) or 'light'/'moderate'/'severe' MIL-F-8785C turbulence; `seed` makes runs repeat."""
@@ -232,13 +257,33 @@ class JSBSimFDM:
 
     def step(self) -> None:
         """Advance one FDM step of `dt_s`."""
-        if not self._fdm.run():
+        if not self._run():
             raise SimulationError("JSBSim stopped")
+
+    def flight_state_si(self) -> np.ndarray:
+        """`[q_rps, airspeed_mps, p_rps, r_rps, alpha_rad, altitude_m]`: what a fleet's loop reads per tick."""
+        return flight_state_si([read() for read in self._read_flight_state])[0]
+
+    @property
+    def flight_state_readers(self) -> list:
+        """The getters of the raw flight state (JSBSim's units; `flight_state_si` converts rows of them), for
+        a loop that reads many aircraft and converts them at once."""
+        return self._read_flight_state
+
+    @property
+    def command_writers(self) -> list:
+        """The setters of the four normalised commands (`controls_norm` order)."""
+        return self._write_cmds
+
+    @property
+    def raw_step(self):
+        """JSBSim's own step (it returns False when JSBSim stopped): `step` without the check, for a tight loop."""
+        return self._run
 
     def sample_si(self) -> FdmSample:
         """The current state as plain SI floats (the loop's fast path)."""
         (vt, alpha, beta, p, q, r, phi, theta, psi, h, lat, lon, vn, ve, vd, fx, fy, fz, mass,
-         wn, we, wd, thrust) = [node.get_double_value() for node in self._sampled]
+         wn, we, wd, thrust) = [read() for read in self._read_sampled]
         accel_scale = N_PER_LBF / (mass * KG_PER_SLUG)
         return FdmSample(vt * M_PER_FT, alpha, beta, p, q, r, phi, theta, psi, h * M_PER_FT, lat, lon,
                          vn * M_PER_FT, ve * M_PER_FT, vd * M_PER_FT, fx * accel_scale, fy * accel_scale,

@@ -11,9 +11,9 @@ import math
 
 import numpy as np
 
-from cosim.geodesy import ned_from_geodetic
-from cosim.observer import Tick
-from cosim.plants.fdm import JSBSimFDM
+from cosim.geodesy import LocalFrame
+from cosim.observer import PLANT_FIELDS, Tick
+from cosim.plants.fdm import JSBSimFDM, controls_norm
 from cosim.units import paper_to_si, si_to_paper
 
 
@@ -31,32 +31,29 @@ class JSBSimPlant:
         self._sample = s = self.fdm.sample_si()
         # home: the ground point below the start
         self.home_lat_deg, self.home_lon_deg, self.home_alt_m = s.lat_deg, s.lon_deg, self.fdm.ground_elevation_m()
+        self.frame = LocalFrame(s.lat_deg, s.lon_deg)
         self._thrust_max_n = float(self.fdm.U_MAX_SI[1])
+        self.step = self.fdm.step
+
+    def commands_norm(self, u_paper: np.ndarray) -> np.ndarray:
+        """JSBSim's normalised commands for the perturbation `u_paper` ((4,) or (N, 4)) from this trim."""
+        return controls_norm(self.trim.u_si + paper_to_si(u_paper))
 
     def set_input(self, u_paper: np.ndarray) -> None:
-        self.fdm.set_controls_si(self.trim.u_si + paper_to_si(u_paper))
+        self.fdm.set_commands_norm(self.commands_norm(u_paper).tolist())
 
     def set_wind_ned_mps(self, wind_ned_mps: np.ndarray) -> None:
         self.fdm.set_wind_ned_mps(wind_ned_mps)
-
-    def step(self) -> None:
-        self.fdm.step()
 
     def outputs(self) -> np.ndarray:
         s = self._sample
         return np.array([s.q_rps, s.airspeed_mps - self.trim.airspeed_mps, s.p_rps, s.r_rps])
 
     def sample(self, tick: Tick) -> None:
+        """Write the outputs and telemetry into the plant's block of `tick.data` (`PLANT_FIELDS` order)."""
         s = self._sample = self.fdm.sample_si()
-        tick.airspeed_mps, tick.alpha_rad, tick.beta_rad = s.airspeed_mps, s.alpha_rad, s.beta_rad
-        tick.roll_rad, tick.pitch_rad, tick.yaw_rad = s.roll_rad, s.pitch_rad, s.yaw_rad
-        tick.rates_body_rps[:] = (s.p_rps, s.q_rps, s.r_rps)
-        tick.accel_body_mps2[:] = (s.accel_x_mps2, s.accel_y_mps2, s.accel_z_mps2)
-        tick.velocity_ned_mps[:] = (s.v_north_mps, s.v_east_mps, s.v_down_mps)
-        tick.wind_ned_mps[:] = (s.wind_north_mps, s.wind_east_mps, s.wind_down_mps)
-        tick.groundspeed_mps = math.hypot(s.v_north_mps, s.v_east_mps)
-        tick.climb_rate_mps = -s.v_down_mps
-        tick.altitude_m, tick.lat_deg, tick.lon_deg = s.altitude_m, s.lat_deg, s.lon_deg
-        tick.position_ned_m[:] = ned_from_geodetic(self.home_lat_deg, self.home_lon_deg, s.lat_deg, s.lon_deg,
-                                                   s.altitude_m)
-        tick.throttle_frac = s.thrust_n / self._thrust_max_n
+        north, east, down = self.frame.ned(s.lat_deg, s.lon_deg, s.altitude_m)
+        tick.data[PLANT_FIELDS] = (
+            s.q_rps, s.airspeed_mps - self.trim.airspeed_mps, s.p_rps, s.r_rps, *s[:21],
+            s.thrust_n / self._thrust_max_n, math.hypot(s.v_north_mps, s.v_east_mps), -s.v_down_mps,
+            north, east, down)

@@ -14,8 +14,10 @@ Choices the paper leaves open, fixed here:
 - Table 3: the mean squared error, over all four outputs, all ticks and all runs, for the five rows
   (robust beta = 20 I; adaptive beta = 20, 10, 5, 1 I), each with K = 100 I and Lambda = 2 I.
 Errors are measured on the true outputs (the controller sees the noisy ones).
-Runs are spread over worker processes, handed out in table order. A study stopped by Ctrl-C keeps its
-finished runs: its tables average those and say so (`partial`, `runs_done`).
+Each table row is one fleet (`cosim.fleet.fly_fleet`): its runs fly in lockstep in one process, their
+figures computed online; only run 0 of Tables 1-2 keeps its trace (for the figures). With more than one
+worker the rows are spread over processes, handed out in table order. A study stopped by Ctrl-C keeps its
+finished rows: its tables average those and say so (`partial`, `runs_done`).
 """
 
 from __future__ import annotations
@@ -29,10 +31,9 @@ from typing import Callable
 import numpy as np
 
 from controller import RiseGains
-from cosim.analysis.metrics import steady_state_mask
 from cosim.config import FlightConfig
 from cosim.environment.gust import CosineGust
-from cosim.flight import fly
+from cosim.fleet import fly_fleet
 from cosim.slots import OUTPUT_NAMES
 
 DURATION_S = 30.0
@@ -63,18 +64,21 @@ def table3_gains(beta: float) -> RiseGains:
     return dataclasses.replace(base, K=(TABLE3_K,) * 4, beta=(beta,) * 4, Lambda=(TABLE3_LAMBDA,) * 4)
 
 
-def measure(config: FlightConfig, keep_recording: bool = False) -> dict:
-    """Fly one run; its per-output max steady-state |e|, RMS e and mean e^2, and the trace if asked."""
-    result = fly(config)
-    rec = result.recording
-    e = rec["e"]
-    window = steady_state_mask(rec["t_s"], config)
-    out = {"status": result.outcome.status, "message": result.outcome.message, "wall_s": result.wall_s,
-           "max_ss": np.max(np.abs(e[window]), axis=0) if window.any() else np.full(4, np.nan),
-           "rms": np.sqrt(np.mean(e ** 2, axis=0)), "mse": float(np.mean(e ** 2))}
-    if keep_recording:
-        out["recording"] = rec
-    return out
+def fly_row(configs: list[FlightConfig], trace_first: bool = False) -> list[dict]:
+    """Fly one table row as a fleet. Per run: its status, message, per-output max steady-state |e| (`max_ss`,
+    NaN without a window), RMS e (`rms`), mean e^2 (`mse`), its share of the row's wall time (`wall_s`; the
+    runs of a fleet share it), and for run 0 its trace if asked (`recording`)."""
+    result = fly_fleet(configs, traces=[0] if trace_first else ())
+    runs = []
+    for flight in result.flights:
+        s = flight.summary
+        runs.append({"status": flight.outcome.status, "message": flight.outcome.message,
+                     "wall_s": result.wall_s / len(configs),
+                     "max_ss": np.array([np.nan if v is None else v for v in s["max_steady_state_error"].values()]),
+                     "rms": np.array(list(s["rms_error"].values())), "mse": s["mse"]})
+    if trace_first:
+        runs[0]["recording"] = result.flights[0].recording
+    return runs
 
 
 def job_count(runs: int) -> int:
@@ -98,31 +102,38 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _measure_job(indexed: tuple[int, FlightConfig]) -> tuple[int, dict]:
-    i, job = indexed
-    return i, measure(job, keep_recording=i == 0)
+def _fly_row(indexed: tuple[int, list[FlightConfig]]) -> tuple[int, list[dict]]:
+    i, row = indexed
+    return i, fly_row(row, trace_first=i == 0)
 
 
 def run_study(base: FlightConfig, runs: int, seed: int, workers: int,
-              progress: Callable[[], None] = lambda: None) -> dict:
-    """All runs of Tables 1-3, spread over `workers` processes; results in a JSON-ready dict.
+              progress: Callable[[int], None] = lambda n: None) -> dict:
+    """All runs of Tables 1-3, one fleet per row, the rows spread over `workers` processes (flown in this
+    one when `workers` is 1); results in a JSON-ready dict. `progress(n)` is told each row's n runs as it
+    lands.
 
-    Ctrl-C stops the study at once: the workers are terminated, the runs in flight are dropped, and the
-    tables are computed from the finished runs and marked `partial` (see `tables`)."""
+    Ctrl-C stops the study at once: the workers are terminated, the rows in flight are dropped, and the
+    tables are computed from the finished rows and marked `partial` (see `tables`)."""
     jobs = study_jobs(base, runs, seed)
+    rows = [jobs[i:i + runs] for i in range(0, len(jobs), runs)]
     results: list[dict | None] = [None] * len(jobs)
     interrupted = False
-    pool = multiprocessing.Pool(processes=workers, initializer=_ignore_sigint)
+    pool = None if workers == 1 else multiprocessing.Pool(processes=min(workers, len(rows)), initializer=_ignore_sigint)
     try:
-        for i, result in pool.imap_unordered(_measure_job, enumerate(jobs)):
-            results[i] = result
-            progress()
-        pool.close()
+        flown = map(_fly_row, enumerate(rows)) if pool is None else pool.imap_unordered(_fly_row, enumerate(rows))
+        for i, row in flown:
+            results[i * runs:(i + 1) * runs] = row
+            progress(len(row))
+        if pool is not None:
+            pool.close()
     except KeyboardInterrupt:
         interrupted = True
-        pool.terminate()
+        if pool is not None:
+            pool.terminate()
     finally:
-        pool.join()
+        if pool is not None:
+            pool.join()
     return tables(jobs, results, runs, partial=interrupted)
 
 

@@ -1,0 +1,363 @@
+"""A fleet: N flights flown in lockstep in one process, the building block of a Monte Carlo on one core.
+
+`fly_fleet(configs)` flies one flight per `FlightConfig`: N JSBSim instances, or one batched paper plant
+(`cosim.plants.paper.PaperFleet`), under one batched controller (`RiseController` with a batch axis, one
+compiled call per tick for the whole lockstep group). Each flight keeps its own seed, noise, gust, gains,
+initial state, turbulence and length; what must be shared for the lockstep (`SHARED`) is checked first, and
+the fleet always runs as fast as it can. The paper plant's flights are one lockstep group; JSBSim's fly in
+groups of at most `JSBSIM_GROUP`, one group after the other, because stepping more JSBSim instances in
+turn than the cache holds makes every step slower (measured below).
+
+Per tick, for every flight still flying: the plant is read, the noise added, the batch controller steps,
+its commands are clipped and applied, the figures are accumulated (`cosim.analysis.metrics.FleetMetrics`),
+and the plant takes its `ratio` steps with its own gust wind. Each step is the single-flight loop's
+(`cosim.bridge.Loop`), in its order, so a flight of a fleet is bit for bit the flight flown alone.
+
+A flight that diverges (`cosim.bridge.divergence_reason`) stops alone at that tick: its figures so far
+are kept and the others fly on; its row in the batch controller is still stepped (with its last outputs),
+and ignored. Figures are online: memory grows with N, not with N x ticks. A full trace (`Recording`) is
+kept only for the flights named in `traces`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable, Iterable, Sequence
+
+import numpy as np
+
+from cosim.aircraft import load_linear_model, start_point
+from cosim.analysis.metrics import FleetMetrics
+from cosim.compiled import jit
+from cosim.bridge import ALPHA_LIMIT_RAD, divergence_reason, steps_in_wind
+from cosim.config import FlightConfig
+from cosim.environment.gust import GustTracker
+from cosim.environment.noise import SensorNoise
+from cosim.errors import SettingError, SimulationError
+from cosim.flight import build_controller, build_plant, controller_gains
+from cosim.observer import PLANT_FIELDS, TICK_SLICES, Outcome, RunInfo, Tick
+from cosim.plants.paper import PaperFleet
+from cosim.recorder import Recorder, Recording
+from cosim.units import paper_to_si
+
+SHARED = ("plant", "aircraft", "control_rate_hz", "fdm_rate_hz", "controller")
+"""Settings every flight of a fleet must share: one plant model, one clock, one control law."""
+JSBSIM_GROUP = 16
+"""JSBSim flights per lockstep group. Measured on the reference machine (2 MB of L2 cache per core): a JSBSim
+step takes 4.0-4.2 us when up to 16 instances are stepped in turn, 5.8 us with 32 (their working sets no
+longer fit), so a fleet of 32 flies as two groups of 16, one after the other."""
+
+
+@dataclass(frozen=True)
+class FleetFlight:
+    """One flight of a fleet: its settings, how it ended, its figures (the keys of
+    `cosim.analysis.metrics.summarize`) and, if it was traced, its recording."""
+
+    config: FlightConfig
+    outcome: Outcome
+    summary: dict
+    recording: Recording | None
+
+
+@dataclass(frozen=True)
+class FleetResult:
+    flights: tuple[FleetFlight, ...]
+    wall_s: float
+    """Wall time of the whole fleet's stepping (s)."""
+
+
+def check_fleet(configs: Sequence[FlightConfig]) -> None:
+    """A `SettingError` unless the flights can fly in lockstep (`SHARED`)."""
+    if not configs:
+        raise SettingError("configs", "a fleet needs at least one flight")
+    first = configs[0]
+    for config in configs[1:]:
+        for name in SHARED:
+            if getattr(config, name) != getattr(first, name):
+                raise SettingError(name, f"must be the same for every flight of a fleet; got {getattr(first, name)!r}"
+                                         f" and {getattr(config, name)!r}")
+
+
+def fly_fleet(configs: Sequence[FlightConfig], traces: Iterable[int] = (),
+              progress: Callable[[int], None] | None = None) -> FleetResult:
+    """Fly every config to its end (or its divergence); `traces` are the indices of the flights whose whole
+    trace is kept; `progress(k)` is called after every tick of a lockstep group.
+
+    The paper plant's flights fly as one lockstep group; JSBSim's in groups of at most `JSBSIM_GROUP`, one
+    group after another (module docstring)."""
+    configs = tuple(configs)
+    check_fleet(configs)
+    first = configs[0]
+    model = load_linear_model(first.aircraft)
+    size = len(configs) if first.plant == "paper" else JSBSIM_GROUP
+    traced = set(traces)
+    flights: list[FleetFlight] = []
+    wall_s = 0.0
+    for start in range(0, len(configs), size):
+        group = configs[start:start + size]
+        flown, group_wall_s = _fly_group(group, model, [i - start for i in sorted(traced) if
+                                                        start <= i < start + len(group)], progress)
+        flights += flown
+        wall_s += group_wall_s
+    return FleetResult(tuple(flights), wall_s)
+
+
+def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
+               progress: Callable[[int], None] | None) -> tuple[list[FleetFlight], float]:
+    """One lockstep group (module docstring): its flights, and the wall time of its stepping."""
+    first = configs[0]
+    gusts = [GustTracker(c.gust, c.fdm_dt_s) for c in configs]
+    planes = (_PaperFleet if first.plant == "paper" else _JSBSimFleet)(configs, model, gusts)
+    n = len(configs)
+    controller = build_controller(first, model)
+    state = controller.initial_state(planes.y.copy(), tuple(c.gains for c in configs))
+    noise = SensorNoise(np.array([c.snr_db for c in configs]), [c.seed for c in configs])
+    metrics = FleetMetrics(configs)
+    n_ticks = [c.n_ticks for c in configs]
+    flying = np.ones(n, dtype=bool)
+    still = list(range(n))  # the flying flights, for the loops in Python
+    outcomes: list[Outcome | None] = [None] * n
+    traced = _Traces(traces, configs, planes, model)
+    gust_mps = np.zeros(n)
+    u_applied, saturated = np.zeros((n, 4)), np.zeros((n, 4), dtype=bool)
+    suspect = np.zeros(n, dtype=bool)
+    ending: dict[int, list[int]] = {}
+    for i, ticks in enumerate(n_ticks):
+        ending.setdefault(ticks, []).append(i)
+
+    def stop(i: int, outcome: Outcome) -> None:
+        outcomes[i] = outcome
+        flying[i] = False
+        still.remove(i)
+        traced.stop(i)
+
+    dt = first.control_dt_s
+    wall0 = time.perf_counter()
+    with np.errstate(all="ignore"):  # a diverged flight's row may hold inf or NaN until the others land
+        for k in range(max(n_ticks)):
+            y = planes.y
+            y_ref = controller.reference_output(state)
+            y_meas = y + noise.sample(k, y_ref)
+            e = y - y_ref
+            u, state = controller.step(state, y_meas)
+            n_suspect = _clip_and_screen(u, planes.u_min, planes.u_max, y, planes.alpha_rad, planes.altitude_m,
+                                         flying, ALPHA_LIMIT_RAD, u_applied, saturated, suspect)
+            metrics.update(k, e, u_applied, saturated, gust_mps, flying)
+            if traced.rows:
+                traced.record(k, k * dt, y_meas, y_ref, e, u, u_applied, saturated, controller.telemetry(state),
+                              gusts)
+            for i in np.flatnonzero(suspect).tolist() if n_suspect else ():
+                why = divergence_reason(y[i].tolist() + u[i].tolist(), float(planes.alpha_rad[i]),
+                                        float(planes.altitude_m[i]))
+                if why:
+                    stop(i, Outcome("diverged", f"diverged at t = {k * dt:.3f} s: {why}", k + 1))
+            for i in ending.get(k + 1, ()):
+                if flying[i]:
+                    stop(i, Outcome("completed", "", k + 1))
+            if not still:
+                break
+            planes.fly(k, u_applied, still, gusts, gust_mps)
+            if progress is not None:
+                progress(k)
+    wall_s = time.perf_counter() - wall0
+    recordings = traced.finish(outcomes)
+    return [FleetFlight(c, o, metrics.summary(i, c, o, wall_s), recordings.get(i))
+            for i, (c, o) in enumerate(zip(configs, outcomes))], wall_s
+
+
+@jit
+def _clip_and_screen(u, u_min, u_max, y, alpha_rad, altitude_m, flying, alpha_limit_rad, u_applied, saturated,
+                     suspect):
+    """The single-flight loop's clip (np.minimum(np.maximum(u, u_min), u_max), NaN kept) and saturation flags
+    into `u_applied`, `saturated`; `suspect` marks the flying flights where `divergence_reason` may find a
+    reason (a non-finite y or u, |alpha| or altitude out of range). Returns how many are suspect."""
+    count = 0
+    for i in range(u.shape[0]):
+        bad = not (abs(alpha_rad[i]) <= alpha_limit_rad and altitude_m[i] >= 0.0)
+        for j in range(u.shape[1]):
+            v = u[i, j]
+            a = v if not v < u_min[i, j] else u_min[i, j]
+            a = a if not a > u_max[i, j] else u_max[i, j]
+            u_applied[i, j] = a
+            saturated[i, j] = a != v
+            bad = bad or not (math.isfinite(v) and math.isfinite(y[i, j]))
+        suspect[i] = bad and flying[i]
+        count += suspect[i]
+    return count
+
+
+class _PaperFleet:
+    """The flights on one batched paper plant. `y` (N, 4), `alpha_rad`, `altitude_m`, `airspeed_mps` (N,)
+    are the flights' state at the current tick."""
+
+    def __init__(self, configs: Sequence[FlightConfig], model, gusts: list[GustTracker]) -> None:
+        first = configs[0]
+        self.plant = PaperFleet(model.B[:4, :2], first.fdm_dt_s, start_point(first.aircraft),
+                                np.array([c.x0 for c in configs]), model.trim.alpha_rad, model.trim.theta_rad)
+        self.dt_s, self.ratio = first.fdm_dt_s, first.ratio
+        n = len(configs)
+        self.u_min, self.u_max = np.tile(self.plant.u_min, (n, 1)), np.tile(self.plant.u_max, (n, 1))
+        self._w_down = np.zeros((n, self.ratio))
+        self._windy = [False] * n  # a row of _w_down may be nonzero
+        self._gusty = [(i, _first_gust_tick(g, self.ratio)) for i, g in enumerate(gusts) if g.gust is not None]
+        """(flight, the first tick whose steps may meet its gust) of the gusts still to pass"""
+        self._read()
+
+    def _read(self) -> None:
+        s = self.plant.flight_state  # [y (4), airspeed_mps, alpha_rad, altitude_m]
+        self.y, self.airspeed_mps, self.alpha_rad, self.altitude_m = s[:, :4], s[:, 4], s[:, 5], s[:, 6]
+
+    def fly(self, k: int, u_applied: np.ndarray, flying: list[int], gusts: list[GustTracker],
+            gust_mps: np.ndarray) -> None:
+        """Apply the inputs and take the tick's plant steps (every row steps; those not `flying` are
+        ignored); `gust_mps` gets the gusts' magnitudes after them."""
+        self.plant.set_inputs(u_applied)
+        w = self._w_down
+        for i, first in self._gusty:
+            tracker = gusts[i]
+            if k >= first and not tracker.finished and i in flying:
+                airspeed = float(self.airspeed_mps[i])
+                for j, step in enumerate(range(k * self.ratio, (k + 1) * self.ratio)):
+                    w[i, j] = tracker.wind_ned_mps(step, airspeed)[2]
+                gust_mps[i] = tracker.speed_mps
+                self._windy[i] = True
+            elif self._windy[i]:
+                w[i] = 0.0
+                self._windy[i] = False
+        if self._gusty and k >= self._gusty[0][1]:
+            self._gusty = [(i, first) for i, first in self._gusty if not gusts[i].finished]
+        self.plant.advance(w)
+        self._read()
+
+    def telemetry(self, out: np.ndarray) -> None:
+        """Every flight's block of `Tick.data` (`PLANT_FIELDS`) into `out` (N, width)."""
+        self.plant.telemetry(out)
+
+    def run_info(self, i: int) -> tuple[str, float, tuple[float, float, float]]:
+        p = self.plant
+        return p.name, p.dt_s, (p.home_lat_deg, p.home_lon_deg, p.home_alt_m)
+
+
+class _JSBSimFleet:
+    """The flights on N JSBSim instances (each trimmed, with its own turbulence seed). `y` (N, 4),
+    `alpha_rad`, `altitude_m`, `airspeed_mps` (N,) are the flights' state at the current tick. The tick's
+    loop over the flights talks to JSBSim through the property nodes' own getters and setters."""
+
+    def __init__(self, configs: Sequence[FlightConfig], model, gusts: list[GustTracker]) -> None:
+        from cosim.plants import fdm  # JSBSim is loaded only for JSBSim fleets
+
+        self._controls_norm, self._flight_state_si = fdm.controls_norm, fdm.flight_state_si
+        self.plants = [build_plant(c, model) for c in configs]
+        first = self.plants[0]
+        self.dt_s, self.ratio = first.dt_s, configs[0].ratio
+        self.u_min = np.array([p.u_min for p in self.plants])
+        self.u_max = np.array([p.u_max for p in self.plants])
+        self._trim_u_si = np.array([p.trim.u_si for p in self.plants])
+        self._trim_y = np.array([[0.0, p.trim.airspeed_mps, 0.0, 0.0] for p in self.plants])
+        self._wind_sent = [None] * len(self.plants)
+        fdms = [p.fdm for p in self.plants]
+        self._flight = [(f, f.command_writers, f.raw_step, f.flight_state_readers) for f in fdms]
+        self._gust_from = [_first_gust_tick(g, self.ratio) if c.gust is not None else -1
+                           for g, c in zip(gusts, configs)]
+        """Per flight the first tick whose steps may meet its gust (-1: none, or passed)."""
+        self._raw = [value for f in fdms for value in (read() for read in f.flight_state_readers)]
+        self._steps = range(self.ratio)
+        self._split()
+
+    def _split(self) -> None:
+        s = self._flight_state_si(self._raw)  # [q, airspeed, p, r, alpha, altitude] per flight
+        self.y = s[:, :4] - self._trim_y
+        self.airspeed_mps, self.alpha_rad, self.altitude_m = s[:, 1], s[:, 4], s[:, 5]
+
+    def fly(self, k: int, u_applied: np.ndarray, flying: list[int], gusts: list[GustTracker],
+            gust_mps: np.ndarray) -> None:
+        """Apply the inputs, take the tick's JSBSim steps and read the new state, flight by flight (those
+        `flying`); `gust_mps` gets the gusts' magnitudes after them."""
+        commands = self._controls_norm(self._trim_u_si + paper_to_si(u_applied)).tolist()
+        ratio, raw, sent, steps, gust_from = self.ratio, self._raw, self._wind_sent, self._steps, self._gust_from
+        for i in flying:
+            fdm, (w0, w1, w2, w3), run, readers = self._flight[i]
+            c0, c1, c2, c3 = commands[i]
+            w0(c0)
+            w1(c1)
+            w2(c2)
+            w3(c3)
+            # the single-flight loop's steps: the first sends the calm, then only the gust's changes
+            if gust_from[i] >= 0 and (k == 0 or k >= gust_from[i]):
+                tracker = gusts[i]
+                sent[i] = steps_in_wind(fdm.step, fdm.set_wind_ned_mps, tracker, k * ratio, ratio,
+                                        float(self.airspeed_mps[i]), sent[i])
+                gust_mps[i] = tracker.speed_mps
+                if tracker.finished:
+                    gust_from[i] = -1
+            else:
+                for _ in steps:
+                    if not run():
+                        raise SimulationError("JSBSim stopped")
+            raw[6 * i:6 * i + 6] = [read() for read in readers]
+        self._split()
+
+    def telemetry(self, out: np.ndarray, rows: Sequence[int]) -> None:
+        """The `rows` flights' blocks of `Tick.data` (`PLANT_FIELDS`) into `out` (N, width)."""
+        tick = Tick()
+        for i in rows:
+            self.plants[i].sample(tick)
+            out[i] = tick.data[PLANT_FIELDS]
+
+    def run_info(self, i: int) -> tuple[str, float, tuple[float, float, float]]:
+        p = self.plants[i]
+        return p.name, p.dt_s, (p.home_lat_deg, p.home_lon_deg, p.home_alt_m)
+
+def _first_gust_tick(tracker: GustTracker, ratio: int) -> int:
+    """The first tick k whose plant steps reach the gust's start step ((k + 1) * ratio > start): before it the
+    tracker's wind is calm and it flies no distance, so it need not be asked."""
+    return max(0, tracker.start_step // ratio)
+
+
+class _Traces:
+    """Recorders of the traced flights, fed `Tick`s built from the fleet's arrays."""
+
+    def __init__(self, rows: list[int], configs: Sequence[FlightConfig], planes, model) -> None:
+        self.rows, self._planes = rows, planes
+        self._recorders = {i: Recorder() for i in rows}
+        self._tick = Tick()
+        self._plant_block = np.zeros((len(configs), PLANT_FIELDS.stop - PLANT_FIELDS.start))
+        for i in rows:
+            c = configs[i]
+            name, fdm_dt_s, (lat, lon, alt) = planes.run_info(i)
+            self._recorders[i].on_start(RunInfo(
+                plant=name, duration_s=c.duration_s, control_dt_s=c.control_dt_s, fdm_dt_s=fdm_dt_s,
+                n_ticks=c.n_ticks, u_min=planes.u_min[i], u_max=planes.u_max[i], gains=controller_gains(c, model),
+                realtime=False, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt))
+        self._done: set[int] = set()
+
+    def record(self, k, t_s, y_meas, y_ref, e, u_cmd, u_applied, saturated, shown, gusts) -> None:
+        live = [i for i in self.rows if i not in self._done]
+        if not live:
+            return
+        if isinstance(self._planes, _PaperFleet):
+            self._planes.telemetry(self._plant_block)
+        else:
+            self._planes.telemetry(self._plant_block, live)
+        tick = self._tick
+        for i in live:
+            d = tick.data
+            tick.k = k
+            d[PLANT_FIELDS] = self._plant_block[i]
+            d[TICK_SLICES["t_s"]] = t_s
+            tick.y_meas[:], tick.y_ref[:], tick.e[:] = y_meas[i], y_ref[i], e[i]
+            tick.u_cmd[:], tick.u_applied[:], tick.saturated[:] = u_cmd[i], u_applied[i], saturated[i]
+            tick.K[:], tick.beta[:], tick.phi_norm = shown.K[i], shown.beta[i], shown.phi_norm[i]
+            tick.gust_mps = gusts[i].speed_mps
+            tick.gust_ned_mps[:] = gusts[i].unit_ned * gusts[i].speed_mps
+            self._recorders[i].on_tick(tick)
+
+    def stop(self, i: int) -> None:
+        self._done.add(i)
+
+    def finish(self, outcomes: list[Outcome | None]) -> dict[int, Recording]:
+        for i, recorder in self._recorders.items():
+            recorder.on_end(outcomes[i])
+        return {i: r.recording for i, r in self._recorders.items()}
