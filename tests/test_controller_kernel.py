@@ -15,7 +15,12 @@ DT_S = 1e-3
 RTOL = 1e-12
 """Agreement of the two implementations, relative to each signal's largest magnitude over the run: both
 compute the same law in float64 with sums in another order, so they differ by rounding, ~1e-15 per tick;
-the estimate's own feedback (phi_hat -> z -> Y -> phi_hat) lets it grow to a few 1e-13 over 1000 ticks."""
+the estimate's own feedback (phi_hat -> z -> Y -> phi_hat) lets it grow to a few 1e-13 over 1000 ticks.
+The running sums of signed terms (`RUNNING_SUMS`) are measured against what they sum, the total of their
+increments' magnitudes: a sum of a near-zero-mean error stays far smaller than the terms it adds up, and
+its rounding is that of the terms (measured on the JSBSim flight: 2e-12 of its own largest value, 3e-13 of
+the terms')."""
+RUNNING_SUMS = ("e_int", "Pi", "y_phi_int", "y_rate_e_sum", "y_lambda_e_int", "abs_e_int", "sq_e_int")
 
 
 def _controller(**options) -> RiseController:
@@ -30,8 +35,12 @@ def _batch_gains(n: int) -> list[RiseGains]:
 
 
 def _assert_close(reference: np.ndarray, compiled: np.ndarray, what: str) -> None:
-    """Per channel (last axis), |difference| <= RTOL * max |reference| over the run."""
+    """Per channel (last axis), |difference| <= RTOL * max |reference| over the run (over ticks, the first
+    axis, and aircraft); for `RUNNING_SUMS`, RTOL * the sum of the magnitudes of their increments."""
     scale = np.max(np.abs(reference.reshape(-1, reference.shape[-1])), axis=0)
+    if what in RUNNING_SUMS:
+        increments = np.abs(np.diff(reference, axis=0)).sum(axis=0)
+        scale = np.maximum(scale, increments.reshape(-1, reference.shape[-1]).max(axis=0))
     err = np.max(np.abs(compiled - reference).reshape(-1, reference.shape[-1]), axis=0)
     assert np.all(err <= RTOL * scale), f"{what}: {err / np.where(scale > 0, scale, 1)}"
 
@@ -76,6 +85,39 @@ def test_compiled_matches_reference_on_random_signals(n_batch, option):
         _assert_close(s_ref[..., sl], s_cmp[..., sl], name)
     if option == "anti-windup":
         assert np.any(np.abs(u_ref) > 40.0)  # the limits were met, so the anti-windup branch ran
+
+
+@pytest.fixture(scope="module")
+def recorded_outputs():
+    """Measured outputs y_meas of real flights, to replay open loop: seven paper-plant flights (other seeds,
+    initial states and gains; the gust from 0.4 s) and one JSBSim flight through the gust, 1.2 s each."""
+    from cosim.config import FlightConfig
+    from cosim.environment.gust import CosineGust
+    from cosim.fleet import fly_fleet
+    from cosim.flight import fly
+
+    base = FlightConfig(plant="paper", duration_s=1.2, gust=CosineGust(start_s=0.4))
+    rng = np.random.default_rng(11)
+    gains = _batch_gains(7)
+    configs = [dataclasses.replace(base, seed=i, x0=tuple(rng.uniform(-0.05, 0.05, 8)), gains=gains[i])
+               for i in range(7)]
+    flown = fly_fleet(configs, traces=range(7)).flights
+    paper = np.stack([f.recording["y_meas"] for f in flown], axis=1)  # (ticks, 7, 4)
+    jsbsim = fly(FlightConfig(duration_s=1.2, gust=CosineGust(start_s=0.4))).recording["y_meas"]
+    return paper, jsbsim, gains
+
+
+@pytest.mark.parametrize("option", list(OPTIONS))
+def test_compiled_matches_reference_on_recorded_signals(recorded_outputs, option):
+    paper, jsbsim, gains = recorded_outputs
+    ctrl = _controller(**OPTIONS[option])
+    for y0, g, ys in ((paper[0], gains, paper[1:]), (jsbsim[0], RiseGains.paper(), jsbsim[1:]),
+                      (jsbsim[0:1], [RiseGains.paper()], jsbsim[1:, None, :])):
+        runs = _run_both(ctrl, y0, g, ys)
+        (u_ref, s_ref), (u_cmp, s_cmp) = runs["reference"], runs["compiled"]
+        _assert_close(u_ref, u_cmp, "u")
+        for name, sl in ctrl._slices.items():
+            _assert_close(s_ref[..., sl], s_cmp[..., sl], name)
 
 
 def test_batch_rows_are_independent_aircraft():

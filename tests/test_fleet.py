@@ -1,0 +1,99 @@
+"""The fleet (`cosim.fleet`): a flight of a fleet is the flight flown alone, bit for bit; a diverged flight
+stops alone and keeps its figures; the online figures are the recorded ones; what cannot share a lockstep
+is refused."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from controller import RiseGains
+from cosim import fleet
+from cosim.analysis.metrics import summarize
+from cosim.config import FlightConfig
+from cosim.environment.gust import CosineGust
+from cosim.errors import SettingError
+from cosim.flight import fly
+
+PAPER = FlightConfig(plant="paper", duration_s=1.5, gust=CosineGust(start_s=0.5))
+JSBSIM = FlightConfig(duration_s=0.8, gust=CosineGust(start_s=0.3))
+
+
+def _paper_flights() -> list[FlightConfig]:
+    """Three paper flights that differ in seed (noise), initial state, gains and gust."""
+    rng = np.random.default_rng(0)
+    x0s = [tuple(rng.uniform(-0.02, 0.02, 8)) for _ in range(3)]
+    other = dataclasses.replace(RiseGains.paper(), K=(250.0,) * 4, self_tune=True)
+    return [dataclasses.replace(PAPER, seed=0, x0=x0s[0]),
+            dataclasses.replace(PAPER, seed=1, x0=x0s[1], gains=other),
+            dataclasses.replace(PAPER, seed=2, x0=x0s[2], gust=None, snr_db=(30.0, 20.0, float("inf"), 25.0))]
+
+
+def _assert_same_recordings(fleet_result, configs):
+    for i, config in enumerate(configs):
+        alone = fly(config)
+        flown = fleet_result.flights[i]
+        assert flown.outcome == alone.outcome
+        for name in alone.recording.channels:
+            np.testing.assert_array_equal(flown.recording[name], alone.recording[name], err_msg=f"{i} {name}")
+
+
+def test_paper_fleet_flights_are_the_flights_flown_alone_bit_for_bit():
+    configs = _paper_flights()
+    _assert_same_recordings(fleet.fly_fleet(configs, traces=range(3)), configs)
+
+
+def test_jsbsim_fleet_flights_are_the_flights_flown_alone_bit_for_bit(monkeypatch):
+    # groups of two: three flights fly as a group of two, then one, and the grouping changes nothing
+    monkeypatch.setattr(fleet, "JSBSIM_GROUP", 2)
+    configs = [dataclasses.replace(JSBSIM, seed=3), dataclasses.replace(JSBSIM, seed=4, turbulence="light"),
+               dataclasses.replace(JSBSIM, seed=5, gust=None)]
+    _assert_same_recordings(fleet.fly_fleet(configs, traces=range(3)), configs)
+
+
+def test_a_diverged_flight_stops_alone_and_keeps_its_figures():
+    # K = 1500 puts the discrete loop gain K |CB| dt near 3.7 at 1 kHz, beyond the stable 2: it must diverge
+    configs = _paper_flights()
+    configs[1] = dataclasses.replace(configs[1], gains=dataclasses.replace(RiseGains.paper(), K=(1500.0,) * 4))
+    result = fleet.fly_fleet(configs)
+    statuses = [f.outcome.status for f in result.flights]
+    assert statuses == ["completed", "diverged", "completed"]
+    stopped = result.flights[1]
+    assert 0 < stopped.outcome.ticks_done < configs[1].n_ticks and "diverged at t =" in stopped.outcome.message
+    assert stopped.recording is None  # not traced: no trace kept
+    alone = fly(configs[1])
+    assert alone.outcome == stopped.outcome
+    expected = summarize(alone.recording, configs[1], 1.0)
+    # the flight's figures up to its stop: sums in another order (1e-12), maxima exact
+    for key in ("rms_error", "control_effort_rms"):
+        np.testing.assert_allclose(list(stopped.summary[key].values()), list(expected[key].values()), rtol=1e-12)
+    assert stopped.summary["gust_peak_error"] == expected["gust_peak_error"]
+    assert stopped.summary["sim_time_s"] == expected["sim_time_s"]
+
+
+def test_online_figures_are_the_recorded_figures():
+    configs = [dataclasses.replace(c, duration_s=4.0, steady_window_s=1.0) for c in _paper_flights()]
+    result = fleet.fly_fleet(configs, traces=range(3))
+    settled = 0
+    for flown, config in zip(result.flights, configs):
+        online, recorded = flown.summary, summarize(flown.recording, config, flown.summary["wall_s"])
+        assert online.keys() == recorded.keys()
+        for key in ("rms_error", "control_effort_rms", "saturation_pct"):
+            # sums of squares accumulated tick by tick against numpy's pairwise mean: 1e-12 relative
+            np.testing.assert_allclose(list(online[key].values()), list(recorded[key].values()), rtol=1e-12)
+        assert online["mse"] == pytest.approx(recorded["mse"], rel=1e-12)
+        for key in ("max_steady_state_error", "gust_peak_error", "gust_settling_s", "gust_peak_mps", "status",
+                    "message", "sim_time_s", "steady_window_s"):
+            assert online[key] == recorded[key], key  # maxima, tick counts and times: exact
+        assert online["envelope"] is None  # no ground station in a fleet
+        settled += online["gust_settling_s"] is not None and all(v is not None for v in online["gust_settling_s"].values())
+    assert settled == 2  # the two flights with a gust settle within the 3.5 s after it; the case was exercised
+
+
+@pytest.mark.parametrize("change", [{"control_rate_hz": 500.0}, {"plant": "jsbsim"}, {"controller": "rise"}])
+def test_flights_that_cannot_share_a_lockstep_are_refused(change):
+    setting = next(iter(change))
+    with pytest.raises(SettingError, match=setting):
+        fleet.fly_fleet([PAPER, dataclasses.replace(PAPER, **change)])
+    with pytest.raises(SettingError):
+        fleet.fly_fleet([])
