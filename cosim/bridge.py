@@ -27,6 +27,7 @@ from typing import Any, Callable, Protocol
 import numpy as np
 
 from controller import RiseGains
+from cosim.compiled import jit
 from cosim.environment.gust import GustTracker
 from cosim.environment.noise import SensorNoise
 from cosim.gains import ControllerGains
@@ -82,6 +83,7 @@ class Loop:
     observers: list[Observer]
     speed: float = 0.0
     _wind_sent: np.ndarray | None = field(default=None, init=False, repr=False)
+    _suspect: bool = field(default=False, init=False, repr=False)  # the tick may have diverged
 
     def run_info(self) -> RunInfo:
         p = self.plant
@@ -102,7 +104,7 @@ class Loop:
             for k in range(self.n_ticks):
                 self._tick(k, tick)
                 done = k + 1
-                problem = _divergence(tick)
+                problem = _divergence(tick) if self._suspect else ""
                 if problem:
                     status, message = "diverged", f"diverged at t = {tick.t_s:.3f} s: {problem}"
                     break
@@ -128,15 +130,12 @@ class Loop:
         tick.data[_T_S] = k * self.control_dt_s
         plant.sample(tick)
         y_ref = ctrl.reference_output(self.state)
-        tick.y_ref[:] = y_ref
-        np.add(tick.y, self.noise.sample(k, y_ref), out=tick.y_meas)
-        np.subtract(tick.y, y_ref, out=tick.e)
+        measure(tick.y, y_ref, self.noise.sample(k, y_ref), tick.y_ref, tick.y_meas, tick.e)
         if self.gains.pending:
             self.state = ctrl.with_gains(self.state, self.gains.apply(k))
         u, self.state = ctrl.step(self.state, tick.y_meas)
-        tick.u_cmd[:] = u
-        np.minimum(np.maximum(u, plant.u_min, out=tick.u_applied), plant.u_max, out=tick.u_applied)  # np.clip
-        np.not_equal(tick.u_applied, tick.u_cmd, out=tick.saturated)
+        self._suspect = command(u, plant.u_min, plant.u_max, tick.y, tick.data[_ALPHA], tick.data[_ALTITUDE],
+                                ALPHA_LIMIT_RAD, tick.u_cmd, tick.u_applied, tick.saturated)
         plant.set_input(tick.u_applied)
         shown = ctrl.telemetry(self.state)
         tick.K[:] = shown.K
@@ -174,13 +173,14 @@ def steps_in_wind(step: Callable[[], None], set_wind: Callable[[np.ndarray], Non
 
 
 def _divergence(tick: Tick) -> str:
+    """`divergence_reason` of the tick."""
     d = tick.data
     return divergence_reason(tick.y.tolist() + tick.u_cmd.tolist(), d[_ALPHA], d[_ALTITUDE])
 
 
 def divergence_reason(signals: list[float], alpha_rad: float, altitude_m: float) -> str:
     """Why a run must stop, or '' when it may go on: `signals` are the outputs y and the command u_cmd."""
-    if not _all_finite(signals):
+    if not all(map(math.isfinite, signals)):
         return "a signal is not finite (NaN or inf)"
     if abs(alpha_rad) > ALPHA_LIMIT_RAD:
         return f"alpha = {alpha_rad:.3f} rad is outside the aero model's range of +/-{ALPHA_LIMIT_RAD} rad"
@@ -189,10 +189,50 @@ def divergence_reason(signals: list[float], alpha_rad: float, altitude_m: float)
     return ""
 
 
-def _all_finite(values: list[float]) -> bool:
-    """No NaN or inf among `values`: a finite sum proves it (one inf or NaN makes any sum inf or NaN);
-    only a sum that overflowed needs the value-by-value look."""
-    return math.isfinite(sum(values)) or all(map(math.isfinite, values))
+@jit
+def measure(y, y_ref, noise, y_ref_out, y_meas_out, e_out):
+    """The tick's measurement, output by output: `y_meas = y + noise`, `e = y - y_ref` (and y_ref copied)."""
+    for j in range(y.shape[0]):
+        y_ref_out[j] = y_ref[j]
+        y_meas_out[j] = y[j] + noise[j]
+        e_out[j] = y[j] - y_ref[j]
+
+
+@jit
+def clip_and_screen(u, u_min, u_max, y, alpha_rad, altitude_m, alpha_limit_rad, u_applied, saturated):
+    """The command at the actuator limits, `np.minimum(np.maximum(u, u_min), u_max)` (NaN kept), into
+    `u_applied`, with the saturation flags; True where `divergence_reason` may find a reason (a
+    non-finite y or u, |alpha| beyond the limit, altitude below 0), a cheap first look."""
+    suspect = not (abs(alpha_rad) <= alpha_limit_rad and altitude_m >= 0.0)
+    for j in range(u.shape[0]):
+        v = u[j]
+        a = v if not v < u_min[j] else u_min[j]
+        a = a if not a > u_max[j] else u_max[j]
+        u_applied[j] = a
+        saturated[j] = a != v
+        suspect = suspect or not (math.isfinite(v) and math.isfinite(y[j]))
+    return suspect
+
+
+@jit
+def clip_and_screen_rows(u, u_min, u_max, y, alpha_rad, altitude_m, flying, alpha_limit_rad, u_applied, saturated,
+                     suspect):
+    """`clip_and_screen` for every flight of a fleet (rows); `suspect` only where `flying`. Returns how
+    many are suspect."""
+    count = 0
+    for i in range(u.shape[0]):
+        suspect[i] = clip_and_screen(u[i], u_min[i], u_max[i], y[i], alpha_rad[i], altitude_m[i], alpha_limit_rad,
+                                     u_applied[i], saturated[i]) and flying[i]
+        count += suspect[i]
+    return count
+
+
+@jit
+def command(u, u_min, u_max, y, alpha_rad, altitude_m, alpha_limit_rad, u_cmd, u_applied, saturated):
+    """`u` copied into `u_cmd`, then `clip_and_screen`."""
+    for j in range(u.shape[0]):
+        u_cmd[j] = u[j]
+    return clip_and_screen(u, u_min, u_max, y, alpha_rad, altitude_m, alpha_limit_rad, u_applied, saturated)
 
 
 def _sleep_until(wall_s: float) -> None:

@@ -6,7 +6,7 @@ compiled call per tick for the whole lockstep group). Each flight keeps its own 
 initial state, turbulence and length; what must be shared for the lockstep (`SHARED`) is checked first, and
 the fleet always runs as fast as it can. The paper plant's flights are one lockstep group; JSBSim's fly in
 groups of at most `JSBSIM_GROUP`, one group after the other, because stepping more JSBSim instances in
-turn than the cache holds makes every step slower (measured below).
+turn than the cache holds makes every step slower (measured: see `JSBSIM_GROUP`).
 
 Per tick, for every flight still flying: the plant is read, the noise added, the batch controller steps,
 its commands are clipped and applied, the figures are accumulated (`cosim.analysis.metrics.FleetMetrics`),
@@ -21,7 +21,6 @@ kept only for the flights named in `traces`.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
@@ -30,8 +29,7 @@ import numpy as np
 
 from cosim.aircraft import load_linear_model, start_point
 from cosim.analysis.metrics import FleetMetrics
-from cosim.compiled import jit
-from cosim.bridge import ALPHA_LIMIT_RAD, divergence_reason, steps_in_wind
+from cosim.bridge import ALPHA_LIMIT_RAD, clip_and_screen_rows, divergence_reason, steps_in_wind
 from cosim.config import FlightConfig
 from cosim.environment.gust import GustTracker
 from cosim.environment.noise import SensorNoise
@@ -142,8 +140,8 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
             y_meas = y + noise.sample(k, y_ref)
             e = y - y_ref
             u, state = controller.step(state, y_meas)
-            n_suspect = _clip_and_screen(u, planes.u_min, planes.u_max, y, planes.alpha_rad, planes.altitude_m,
-                                         flying, ALPHA_LIMIT_RAD, u_applied, saturated, suspect)
+            n_suspect = clip_and_screen_rows(u, planes.u_min, planes.u_max, y, planes.alpha_rad, planes.altitude_m,
+                                             flying, ALPHA_LIMIT_RAD, u_applied, saturated, suspect)
             metrics.update(k, e, u_applied, saturated, gust_mps, flying)
             if traced.rows:
                 traced.record(k, k * dt, y_meas, y_ref, e, u, u_applied, saturated, controller.telemetry(state),
@@ -165,27 +163,6 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
     recordings = traced.finish(outcomes)
     return [FleetFlight(c, o, metrics.summary(i, c, o, wall_s), recordings.get(i))
             for i, (c, o) in enumerate(zip(configs, outcomes))], wall_s
-
-
-@jit
-def _clip_and_screen(u, u_min, u_max, y, alpha_rad, altitude_m, flying, alpha_limit_rad, u_applied, saturated,
-                     suspect):
-    """The single-flight loop's clip (np.minimum(np.maximum(u, u_min), u_max), NaN kept) and saturation flags
-    into `u_applied`, `saturated`; `suspect` marks the flying flights where `divergence_reason` may find a
-    reason (a non-finite y or u, |alpha| or altitude out of range). Returns how many are suspect."""
-    count = 0
-    for i in range(u.shape[0]):
-        bad = not (abs(alpha_rad[i]) <= alpha_limit_rad and altitude_m[i] >= 0.0)
-        for j in range(u.shape[1]):
-            v = u[i, j]
-            a = v if not v < u_min[i, j] else u_min[i, j]
-            a = a if not a > u_max[i, j] else u_max[i, j]
-            u_applied[i, j] = a
-            saturated[i, j] = a != v
-            bad = bad or not (math.isfinite(v) and math.isfinite(y[i, j]))
-        suspect[i] = bad and flying[i]
-        count += suspect[i]
-    return count
 
 
 class _PaperFleet:
