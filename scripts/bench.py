@@ -28,23 +28,26 @@ the fastest rounds are given beside the ratios of the medians.
 Usage: python scripts/bench.py [--json PATH] [--reps N] [--other-reps N]
        python scripts/bench.py --profile      (the per-component profile below, case b1 and c, 20 s)
 
-Profile of case b1 (controller 1 kHz, JSBSim 2 kHz, 20 s; `--profile`): each component timed in place by
-perf_counter wrappers, their own cost per call subtracted; us per controller tick (share of the tick). "Before"
-is the previous loop (numpy controller), "after" this one, measured on the 2-core reference machine:
+Profile of case b1 (controller 1 kHz, JSBSim 2 kHz, 20 s; `--profile`, `scripts/bench_profile.py`): each
+component timed in place (CPU time, the timers' own cost subtracted), the glue the rest of the plain flight's
+tick; us per controller tick (share of the tick). "Before" is the loop with the numpy controller (timed by
+wall-clock wrappers then), "after" this one, both on the 2-core reference machine:
 
     component                          before          after
-    controller step (RISE + regressor) 32.7 (43 %)      3.7 (22 %)   one compiled kernel call (was ~45 numpy calls)
-    JSBSim steps (2 per tick)          11.3 (15 %)      8.3 (49 %)   the floor: 2 x 4 us, plus the gust wind
-    plant sample (23 properties)        6.9 (9 %)       1.9 (11 %)   bound getters, one block write into Tick
-    bridge glue (copies, clip, gains)  11.9 (15 %)      1.1 (7 %)    fewer copies; Tick is one array
-    recorder (17 channels)              4.2 (5 %)       0.3 (2 %)    one row copy per tick
-    sensor noise                        3.1 (4 %)       0.6 (4 %)    one compiled call
-    set input / set wind / gust         3.1 (4 %)       0.8 (5 %)
-    divergence check                    1.1 (1 %)       0.4 (2 %)    a finite sum first
-    total                              76.9            17.0
+    controller step (RISE + regressor) 32.7 (43 %)      5.4 (19 %)   one compiled call; ~3 us of it is Python around it
+    JSBSim steps (2 per tick)          11.3 (15 %)      8.6 (30 %)   the floor: 2 x 4 us, plus the gust wind
+    plant sample (23 properties)        6.9 (9 %)       3.7 (13 %)   bound getters, one block write into the Tick
+    set input                           3.1 (4 %)       1.9 (7 %)    (before: with set wind and the gust)
+    sensor noise                        3.1 (4 %)       1.4 (5 %)    one compiled call
+    recorder (17 channels)              4.2 (5 %)       0.4 (1 %)    one row copy of Tick.data
+    controller telemetry                 -              0.8 (3 %)    (before: in the glue)
+    bridge glue (the rest)             11.9 (15 %)      6.7 (23 %)   measurement and clip in two compiled calls,
+      divergence check, outputs         1.7 (2 %)        -            the divergence reason only when screened
+    total                              76.9            28.9
 
-Case c (paper plant): the plant's two steps went from 32.3 us (RK4 in numpy) to 2.2 us (one compiled ETDRK4
-call per step); the rest of its tick is the b1 column above without JSBSim.
+Case c (paper plant): its two steps per tick went from 32.3 us (RK4 in numpy) to 2.0 us (one compiled ETDRK4
+call each); the tick is 19.7 us: controller 5.5, sample 1.8, noise 1.2, telemetry 0.9, set input 0.5,
+recorder 0.3, glue 7.5.
 """
 
 from __future__ import annotations

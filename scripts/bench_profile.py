@@ -1,7 +1,9 @@
 """The per-component profile of `scripts/bench.py --profile`: where a tick of the single-flight loop goes.
 
-Each component of a built `cosim.bridge.Loop` is wrapped in place by a perf_counter timer; the wrapper's own
-cost per call (measured on an empty function) is subtracted. "bridge glue" is the rest of the tick. Case b1
+The flight is flown twice: once as it is, for the total, and once with each component of its
+`cosim.bridge.Loop` wrapped in place by a timer of the process's CPU time (steadier than the wall clock on a
+shared machine; the loop is single-threaded), the timer's own cost per call subtracted. "bridge glue" is the
+total of the plain flight minus the components: the loop's own Python and numpy work. Case b1
 (JSBSim) and c (paper plant), 20 s, the default rates, the gust of `cosim fly --gust`, the recorder only.
 """
 
@@ -10,7 +12,6 @@ from __future__ import annotations
 import time
 from collections import defaultdict
 
-import cosim.bridge as bridge
 from cosim.config import FlightConfig
 from cosim.environment.gust import CosineGust
 from cosim.flight import build_loop, fly
@@ -23,14 +24,12 @@ COMPONENTS = (
     ("recorder.on_tick", "recorder"),
     ("noise.sample", "sensor noise"),
     ("plant.set_input", "set input"),
-    ("gust", "gust wind (tracker, set wind)"),
-    ("divergence", "divergence check"),
     ("controller.telemetry", "controller telemetry (K, beta, phi)"),
 )
 
 
 def _timed(f, label: str, totals: dict, counts: dict):
-    clock = time.perf_counter
+    clock = time.process_time
 
     def wrapper(*args):
         t0 = clock()
@@ -43,46 +42,53 @@ def _timed(f, label: str, totals: dict, counts: dict):
 
 
 def _wrapper_cost_s() -> float:
+    """What a timer adds to a call: a wrapped no-op against the bare no-op, per call (best of 5)."""
     totals, counts = defaultdict(float), defaultdict(int)
-    f = _timed(lambda: None, "x", totals, counts)
-    n = 200_000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        f()
-    return (time.perf_counter() - t0) / n
+
+    def noop():
+        return None
+
+    wrapped = _timed(noop, "x", totals, counts)
+    n, best = 100_000, float("inf")
+    for _ in range(5):
+        t0 = time.process_time()
+        for _ in range(n):
+            wrapped()
+        t1 = time.process_time()
+        for _ in range(n):
+            noop()
+        best = min(best, ((t1 - t0) - (time.process_time() - t1)) / n)
+    return best
+
+
+def _fly(plant: str, wrap: bool) -> tuple[float, int, dict, dict]:
+    """CPU seconds and ticks of a `PROFILE_S` flight, and the wrapped components' seconds and calls."""
+    config = FlightConfig(plant=plant, duration_s=PROFILE_S, gust=CosineGust(), speed=0.0)
+    loop, recorder = build_loop(config, [])
+    totals, counts = defaultdict(float), defaultdict(int)
+    if wrap:
+        ctrl, plant_obj = loop.controller, loop.plant
+        ctrl.step = _timed(ctrl.step, "controller.step", totals, counts)
+        ctrl.telemetry = _timed(ctrl.telemetry, "controller.telemetry", totals, counts)
+        plant_obj.step = _timed(plant_obj.step, "plant.step", totals, counts)
+        plant_obj.sample = _timed(plant_obj.sample, "plant.sample", totals, counts)
+        plant_obj.set_input = _timed(plant_obj.set_input, "plant.set_input", totals, counts)
+        loop.noise.sample = _timed(loop.noise.sample, "noise.sample", totals, counts)
+        recorder.on_tick = _timed(recorder.on_tick, "recorder.on_tick", totals, counts)
+    t0 = time.process_time()
+    outcome = loop.run()
+    return time.process_time() - t0, outcome.ticks_done, totals, counts
 
 
 def profile(plant: str) -> dict[str, float]:
-    """us per tick per component of a `PROFILE_S` flight on `plant`, and the total."""
-    config = FlightConfig(plant=plant, duration_s=PROFILE_S, gust=CosineGust(), speed=0.0)
+    """us per tick per component of a `PROFILE_S` flight on `plant`, the glue and the total."""
     fly(FlightConfig(plant=plant, duration_s=1e-3, gust=CosineGust()))  # compile or load the kernels first
-    loop, recorder = build_loop(config, [])
-    totals, counts = defaultdict(float), defaultdict(int)
-    ctrl, plant_obj, gust = loop.controller, loop.plant, loop.gust
-    ctrl.step = _timed(ctrl.step, "controller.step", totals, counts)
-    ctrl.telemetry = _timed(ctrl.telemetry, "controller.telemetry", totals, counts)
-    plant_obj.step = _timed(plant_obj.step, "plant.step", totals, counts)
-    plant_obj.sample = _timed(plant_obj.sample, "plant.sample", totals, counts)
-    plant_obj.set_input = _timed(plant_obj.set_input, "plant.set_input", totals, counts)
-    plant_obj.set_wind_ned_mps = _timed(plant_obj.set_wind_ned_mps, "gust", totals, counts)
-    gust.wind_ned_mps = _timed(gust.wind_ned_mps, "gust", totals, counts)
-    loop.noise.sample = _timed(loop.noise.sample, "noise.sample", totals, counts)
-    recorder.on_tick = _timed(recorder.on_tick, "recorder.on_tick", totals, counts)
-    loop.observers[-1] = recorder
-    divergence = bridge._divergence
-    bridge._divergence = _timed(divergence, "divergence", totals, counts)
-    try:
-        wall0 = time.perf_counter()
-        outcome = loop.run()
-        wall_s = time.perf_counter() - wall0
-    finally:
-        bridge._divergence = divergence
-    ticks = outcome.ticks_done
+    total_s, ticks, _, _ = _fly(plant, wrap=False)
+    _, wrapped_ticks, totals, counts = _fly(plant, wrap=True)
     overhead = _wrapper_cost_s()
-    per_tick = {label: 1e6 * (totals[label] - overhead * counts[label]) / ticks for label, _ in COMPONENTS}
-    total = 1e6 * (wall_s - overhead * sum(counts.values())) / ticks
-    per_tick["bridge glue"] = total - sum(per_tick.values())
-    per_tick["total"] = total
+    per_tick = {label: 1e6 * (totals[label] - overhead * counts[label]) / wrapped_ticks for label, _ in COMPONENTS}
+    per_tick["total"] = 1e6 * total_s / ticks
+    per_tick["bridge glue"] = per_tick["total"] - sum(per_tick[label] for label, _ in COMPONENTS)
     return per_tick
 
 
@@ -90,6 +96,6 @@ def print_profile() -> None:
     for plant in ("jsbsim", "paper"):
         rows = profile(plant)
         total = rows["total"]
-        print(f"{plant}: us per controller tick (share)")
+        print(f"{plant}: us per controller tick (share); CPU time, timers' own cost subtracted")
         for key, label in (*COMPONENTS, ("bridge glue", "bridge glue (the rest)"), ("total", "total")):
             print(f"    {label:<38}{rows[key]:6.1f} ({100 * rows[key] / total:3.0f} %)")
