@@ -1,4 +1,5 @@
-"""The RISE + adaptive model-reference tracking controller of the paper (Sections 3 and 5), pure numpy.
+"""The RISE + adaptive model-reference tracking controller of the paper (Sections 3 and 5): numpy, with the
+step also compiled for a batch of aircraft (`controller.kernel`, numba).
 
 It knows C, the signs D of CB's SDU factorisation, the reference model and the gains; never A, B or f.
 """

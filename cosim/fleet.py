@@ -208,8 +208,9 @@ class _PaperFleet:
         self.plant.advance(w)
         self._read()
 
-    def telemetry(self, out: np.ndarray) -> None:
-        """Every flight's block of `Tick.data` (`PLANT_FIELDS`) into `out` (N, width)."""
+    def telemetry(self, out: np.ndarray, rows: Sequence[int]) -> None:
+        """The flights' blocks of `Tick.data` (`PLANT_FIELDS`) into `out` (N, width): all of them, in one
+        compiled call (`rows` is what the caller needs)."""
         self.plant.telemetry(out)
 
     def run_info(self, i: int) -> tuple[str, float, tuple[float, float, float]]:
@@ -314,10 +315,7 @@ class _Traces:
         live = [i for i in self.rows if i not in self._done]
         if not live:
             return
-        if isinstance(self._planes, _PaperFleet):
-            self._planes.telemetry(self._plant_block)
-        else:
-            self._planes.telemetry(self._plant_block, live)
+        self._planes.telemetry(self._plant_block, live)
         tick = self._tick
         for i in live:
             d = tick.data

@@ -3,8 +3,9 @@
 Both take the controller's input as a perturbation from trim in the paper's units
 `u_paper = [elevator_deg, thrust_n, aileron_deg, rudder_deg]` and give the outputs
 `y = [q, v, p, r]` (rad/s, m/s of airspeed above trim, rad/s, rad/s). `u_min` / `u_max` are the
-actuator limits as perturbations from trim, in the same units. `sample()` fills the telemetry fields
-of a `Tick` (SI).
+actuator limits as perturbations from trim, in the same units. `sample(tick)` writes the plant's block of
+`tick.data` (`cosim.observer.PLANT_FIELDS`: the outputs y and the telemetry, SI) in one go; `outputs()` is y
+now, for the controller's initial state.
 """
 
 from __future__ import annotations
