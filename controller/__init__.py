@@ -8,8 +8,10 @@ from controller.projection import project_ball
 from controller.reference import (
     PAPER_A_M,
     PAPER_B_M,
+    PAPER_EXCITATION,
     ReferenceModel,
     ReferencePropagator,
+    SineExcitation,
     paper_reference_input,
     paper_reference_input_rate,
     paper_reference_model,
@@ -19,7 +21,7 @@ from controller.rise import RiseController, RiseGains, RiseState, RiseTelemetry
 from controller.sdu import SDUError, sdu_decompose
 
 __all__ = [
-    "PAPER_A_M", "PAPER_B_M", "ReferenceModel", "ReferencePropagator", "paper_reference_input",
+    "PAPER_A_M", "PAPER_B_M", "PAPER_EXCITATION", "SineExcitation", "ReferenceModel", "ReferencePropagator", "paper_reference_input",
     "paper_reference_input_rate", "paper_reference_model", "Regressor", "pack_parameters", "regressor_size",
     "RiseController", "RiseGains", "RiseState", "RiseTelemetry", "SDUError", "sdu_decompose", "project_ball",
 ]

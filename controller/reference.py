@@ -59,16 +59,57 @@ for _m in (PAPER_A_M, PAPER_B_M):
 PAPER_U_M_AMPLITUDE = 0.2
 
 
-def paper_reference_input(t_s: float) -> np.ndarray:
-    """u_m(t) = [0.2 sin t, 0.2, 0.2 sin t, 0.2 sin t] (Section 5), t in seconds."""
-    s = PAPER_U_M_AMPLITUDE * math.sin(t_s)
-    return np.array([s, PAPER_U_M_AMPLITUDE, s, s])
+@dataclass(frozen=True)
+class SineExcitation:
+    """u_m(t) = w(t) (offset + amplitude sin(omega t)), per reference input (the paper's input units), t in s.
+
+    w is 1 unless `fade_in_s` > 0, when it rises as (1 - cos(pi t / fade_in_s)) / 2 from 0 to 1 over the
+    first `fade_in_s` seconds: u_m and du_m/dt are then continuous from t = 0 (d2u_m/dt2 steps at both ends).
+    """
+
+    offset: tuple[float, ...]
+    amplitude: tuple[float, ...]
+    omega_rps: float
+    fade_in_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if len(self.offset) != len(self.amplitude):
+            raise ValueError("offset and amplitude need one entry per reference input")
+        if not (math.isfinite(self.fade_in_s) and self.fade_in_s >= 0.0):
+            raise ValueError(f"fade_in_s must be finite and >= 0, got {self.fade_in_s}")
+        for name in ("_offset", "_amplitude"):
+            arr = np.array(getattr(self, name[1:]), dtype=float)
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "_rate_amplitude", self._amplitude * self.omega_rps)
+
+    def fade(self, t_s: float) -> tuple[float, float]:
+        """(w(t), dw/dt(t))."""
+        if t_s >= self.fade_in_s or self.fade_in_s == 0.0:
+            return 1.0, 0.0
+        a = math.pi / self.fade_in_s
+        return 0.5 * (1.0 - math.cos(a * t_s)), 0.5 * a * math.sin(a * t_s)
+
+    def u(self, t_s: float) -> np.ndarray:
+        """u_m(t)."""
+        full = self._offset + self._amplitude * math.sin(self.omega_rps * t_s)
+        return full if t_s >= self.fade_in_s or self.fade_in_s == 0.0 else self.fade(t_s)[0] * full
+
+    def u_rate(self, t_s: float) -> np.ndarray:
+        """du_m/dt(t), per second."""
+        rate = self._rate_amplitude * math.cos(self.omega_rps * t_s)
+        if t_s >= self.fade_in_s or self.fade_in_s == 0.0:
+            return rate
+        w, dw = self.fade(t_s)
+        return w * rate + dw * (self._offset + self._amplitude * math.sin(self.omega_rps * t_s))
 
 
-def paper_reference_input_rate(t_s: float) -> np.ndarray:
-    """du_m/dt = [0.2 cos t, 0, 0.2 cos t, 0.2 cos t], per second."""
-    c = PAPER_U_M_AMPLITUDE * math.cos(t_s)
-    return np.array([c, 0.0, c, c])
+PAPER_EXCITATION = SineExcitation(offset=(0.0, PAPER_U_M_AMPLITUDE, 0.0, 0.0),
+                                  amplitude=(PAPER_U_M_AMPLITUDE, 0.0, PAPER_U_M_AMPLITUDE, PAPER_U_M_AMPLITUDE),
+                                  omega_rps=1.0)
+"""Section 5: u_m = [0.2 sin t, 0.2, 0.2 sin t, 0.2 sin t]."""
+paper_reference_input = PAPER_EXCITATION.u
+paper_reference_input_rate = PAPER_EXCITATION.u_rate
 
 
 @dataclass(frozen=True)

@@ -2,8 +2,9 @@
 
 Each controller tick `k` (time `t_s = k * control_dt_s`):
 1. the plant is sampled and its outputs `y = [q, v, p, r]` measured, with noise added;
-2. gain changes queued by observers (a ground station) are applied;
-3. the controller computes `u_k`; it is clipped at the actuator limits (saturated ticks are counted)
+2. gain changes and repositions queued by observers (a ground station) are applied;
+3. the controller computes `u_k` from the measured outputs and the navigation sensors (`Navigation`:
+   attitude, altitude, position and ground velocity, read from the tick); it is clipped at the actuator limits (saturated ticks are counted)
    and held (zero-order hold) over the next `ratio` FDM steps;
 4. observers see the tick;
 5. the plant takes `ratio = fdm_rate_hz / control_rate_hz` steps (an integer, checked by the config),
@@ -27,44 +28,58 @@ from typing import Any, Callable, Protocol
 import numpy as np
 
 from controller import RiseGains
+from controller.outer_loop import Guidance, Navigation, Task
 from cosim.compiled import jit
 from cosim.environment.gust import GustTracker
 from cosim.environment.noise import SensorNoise
 from cosim.gains import ControllerGains
 from cosim.observer import TICK_SLICES, Observer, Outcome, RunInfo, Status, Tick
 from cosim.plants.base import Plant
+from cosim.tasks import TaskRequests
 
 ALPHA_LIMIT_RAD = 0.45
 """The range of alpha over which the stand-in's aerodynamic tables are valid (both plants are held to it)."""
-_T_S, _PHI_NORM, _GUST_MPS, _ALPHA, _ALTITUDE = (TICK_SLICES[name].start for name in (
-    "t_s", "phi_norm", "gust_mps", "alpha_rad", "altitude_m"))
+_T_S, _PHI_NORM, _GUST_MPS, _ALPHA, _ALTITUDE, _ROLL, _PITCH, _YAW = (TICK_SLICES[name].start for name in (
+    "t_s", "phi_norm", "gust_mps", "alpha_rad", "altitude_m", "roll_rad", "pitch_rad", "yaw_rad"))
+_POSITION, _VELOCITY = TICK_SLICES["position_ned_m"], TICK_SLICES["velocity_ned_mps"]
 
 
 class ControllerTelemetry(Protocol):
     """What observers are shown of the controller: the gains in effect `K`, `beta` (one per output
-    channel `[q, v, p, r]`) and `phi_norm`, the norm of the parameter estimate."""
+    channel `[q, v, p, r]`), `phi_norm`, the norm of the parameter estimate, and the outer loop's
+    `guidance`."""
 
     K: np.ndarray
     beta: np.ndarray
     phi_norm: float
+    guidance: Guidance
 
 
 class Controller(Protocol):
     """A pure control law with explicit state: the bridge holds the state and never looks inside it.
 
-    `step(state, y_meas)` takes the measured outputs `[q, v, p, r]` at tick k and returns the command
-    `u_k` (paper input units) and the state of tick k + 1.
+    `step(state, y_meas, nav)` takes the measured outputs `[q, v, p, r]` and the navigation sensors at
+    tick k and returns the command `u_k` (paper input units) and the state of tick k + 1.
     """
 
-    def initial_state(self, y0: np.ndarray, gains: RiseGains) -> Any: ...
-
-    def step(self, state: Any, y_meas: np.ndarray) -> tuple[np.ndarray, Any]: ...
+    def step(self, state: Any, y_meas: np.ndarray, nav: Navigation) -> tuple[np.ndarray, Any]: ...
 
     def reference_output(self, state: Any) -> np.ndarray: ...
 
     def with_gains(self, state: Any, gains: RiseGains) -> Any: ...
 
+    def with_task(self, state: Any, task: Task) -> Any: ...
+
     def telemetry(self, state: Any) -> ControllerTelemetry: ...
+
+
+def navigation(tick: Tick) -> Navigation:
+    """The navigation sensors of a sampled tick: AHRS attitude, baro altitude, GPS position and velocity."""
+    d = tick.data
+    north, east, _ = d[_POSITION].tolist()
+    vn, ve, vd = d[_VELOCITY].tolist()
+    return Navigation(float(d[_ROLL]), float(d[_PITCH]), float(d[_YAW]), float(d[_ALTITUDE]), north, east, vn, ve,
+                      vd)
 
 
 @dataclass
@@ -75,6 +90,7 @@ class Loop:
     controller: Controller
     state: Any
     gains: ControllerGains
+    tasks: TaskRequests
     noise: SensorNoise
     gust: GustTracker
     control_dt_s: float
@@ -82,6 +98,7 @@ class Loop:
     n_ticks: int
     observers: list[Observer]
     speed: float = 0.0
+    manoeuvre: str = "paper"
     _wind_sent: np.ndarray | None = field(default=None, init=False, repr=False)
     _suspect: bool = field(default=False, init=False, repr=False)  # the tick may have diverged
 
@@ -90,7 +107,8 @@ class Loop:
         return RunInfo(plant=p.name, duration_s=self.n_ticks * self.control_dt_s,
                        control_dt_s=self.control_dt_s, fdm_dt_s=p.dt_s, n_ticks=self.n_ticks,
                        u_min=p.u_min, u_max=p.u_max, gains=self.gains, realtime=self.speed > 0,
-                       home_lat_deg=p.home_lat_deg, home_lon_deg=p.home_lon_deg, home_alt_m=p.home_alt_m)
+                       home_lat_deg=p.home_lat_deg, home_lon_deg=p.home_lon_deg, home_alt_m=p.home_alt_m,
+                       manoeuvre=self.manoeuvre, tasks=self.tasks)
 
     def run(self, progress=None) -> Outcome:
         """Fly all ticks; `progress(k)` is called every tick when given. Returns how the run ended."""
@@ -117,9 +135,13 @@ class Loop:
             status, message = "interrupted", f"interrupted at t = {done * self.control_dt_s:.3f} s"
         if self.gains.pending:  # requests that came with the last tick: recorded, never in effect
             self.gains.apply(done)
+        if self.tasks.pending:
+            self.tasks.apply(done)
         outcome = Outcome(status=status, message=message, ticks_done=done,
                           gain_changes=tuple(self.gains.changes),
-                          refused_unrecorded=self.gains.refused_unrecorded)
+                          refused_unrecorded=self.gains.refused_unrecorded,
+                          repositions=tuple(self.tasks.changes),
+                          repositions_unrecorded=self.tasks.refused_unrecorded)
         for obs in self.observers:
             obs.on_end(outcome)
         return outcome
@@ -133,7 +155,11 @@ class Loop:
         measure(tick.y, y_ref, self.noise.sample(k, y_ref), tick.y_ref, tick.y_meas, tick.e)
         if self.gains.pending:
             self.state = ctrl.with_gains(self.state, self.gains.apply(k))
-        u, self.state = ctrl.step(self.state, tick.y_meas)
+        if self.tasks.pending:
+            task = self.tasks.apply(k)
+            if task is not None:
+                self.state = ctrl.with_task(self.state, task)
+        u, self.state = ctrl.step(self.state, tick.y_meas, navigation(tick))
         self._suspect = command(u, plant.u_min, plant.u_max, tick.y, tick.data[_ALPHA], tick.data[_ALTITUDE],
                                 ALPHA_LIMIT_RAD, tick.u_cmd, tick.u_applied, tick.saturated)
         plant.set_input(tick.u_applied)
@@ -141,6 +167,7 @@ class Loop:
         tick.K[:] = shown.K
         tick.beta[:] = shown.beta
         tick.data[_PHI_NORM] = shown.phi_norm
+        tick.guidance[:] = shown.guidance
         speed = self.gust.speed_mps
         if speed != tick.data[_GUST_MPS]:  # the tick's arrays keep the last gust; only a change is written
             tick.data[_GUST_MPS] = speed

@@ -5,10 +5,22 @@ This module is on the ground floor: it imports neither JSBSim nor any plant. A b
 CLI shows it under its own flag.
 
 Defaults (the embedded default of `cosim fly --gust`): the JSBSim stand-in trimmed at 25 m/s and 60 m,
-30 s of the paper's reference manoeuvre, the paper's gains (Eq. 44) with the RISE-adaptive law, the
-controller at `DEFAULT_CONTROL_RATE_HZ` and JSBSim at `DEFAULT_FDM_RATE_HZ`, 20 dB noise on the
+30 s of the manoeuvre the plant flies by default, the paper's gains (Eq. 44) with the RISE-adaptive law,
+the controller at `DEFAULT_CONTROL_RATE_HZ` and JSBSim at `DEFAULT_FDM_RATE_HZ`, 20 dB noise on the
 velocity measurement, seed 0. The steady-state window is the last `steady_window_s` seconds; by
 default the last third of the run, at most 10 s (20-30 s of the default flight).
+
+Manoeuvre and the options beside the paper's law, where None means the plant's default (the `effective_`
+properties say what is flown):
+- `manoeuvre`: 'hold' on JSBSim (the outer loop holds 60 m, 25 m/s, wings level and the heading, under
+  the paper's excitation), 'paper' on the paper's plant (the open-loop u_m of Eq. 43, the paper's
+  experiment); 'loiter' is a circle of `loiter_radius_m` about home, JSBSim only (the paper's linear plant
+  has no turning flight: no load factor, no lift in a bank).
+- `excitation`: the paper's excitation on top of the holds; on for 'hold', off for 'loiter'.
+- `anti_windup`: conditional integration in the law (`controller.rise`); on for JSBSim, whose actuators
+  have stops, off for the paper's plant, which has none (and so for `cosim paper`).
+- `airspeed_filter_rps`: the crossover of the airspeed filter (`controller.airspeed_filter`), 0 = off;
+  `DEFAULT_AIRSPEED_FILTER_RPS` on JSBSim, off on the paper's plant.
 """
 
 from __future__ import annotations
@@ -20,6 +32,8 @@ from typing import Literal, get_args
 import numpy as np
 
 from controller import RiseGains
+from controller.outer_loop import MANOEUVRES, min_loiter_radius_m
+from cosim import paper_data
 from cosim.aircraft import check_aircraft
 from cosim.environment.gust import DIRECTIONS_NED, CosineGust
 from cosim.environment.turbulence import TURBULENCE_LEVELS
@@ -31,6 +45,12 @@ PlantName = Literal["jsbsim", "paper"]
 ControllerName = Literal["rise-adaptive", "rise"]
 PLANTS: tuple[str, ...] = get_args(PlantName)
 CONTROLLERS: tuple[str, ...] = get_args(ControllerName)
+ManoeuvreName = Literal["paper", "hold", "loiter"]
+DEFAULT_LOITER_RADIUS_M = 200.0
+"""Twice the turn radius at the bank limit (91 m at 35 deg) and more: the circle can be joined from its
+centre without overshooting it; its steady bank is 17.7 deg."""
+DEFAULT_AIRSPEED_FILTER_RPS = 2.0
+"""ArduPilot TECS's default crossover for its airspeed complementary filter."""
 PAPER_SNR_DB = (math.inf, 20.0, math.inf, math.inf)
 """20 dB on velocity, no noise on the rates (Section 5); slots `[q, v, p, r]`."""
 
@@ -67,6 +87,11 @@ class FlightConfig:
     x0: tuple[float, ...] = (0.0,) * 8
     """Initial state perturbation `[v, alpha, q, theta, beta, p, r, phi]` (paper plant only)."""
     steady_window_s: float | None = None
+    manoeuvre: ManoeuvreName | None = None
+    excitation: bool | None = None
+    loiter_radius_m: float = DEFAULT_LOITER_RADIUS_M
+    anti_windup: bool | None = None
+    airspeed_filter_rps: float | None = None
     ratio: int = field(init=False, repr=False, compare=False)
     """FDM steps per controller tick (derived)."""
 
@@ -94,6 +119,30 @@ class FlightConfig:
             raise SettingError("steady_window_s", f"must lie in (0, duration], got {self.window_s} s")
         if self.gust is not None:
             self._check_gust(self.gust)
+        self._check_manoeuvre()
+
+    def _check_manoeuvre(self) -> None:
+        if self.manoeuvre is not None:
+            _choice("manoeuvre", self.manoeuvre, MANOEUVRES)
+        if self.effective_manoeuvre == "loiter" and self.plant == "paper":
+            raise SettingError("manoeuvre", "loiter needs the jsbsim plant: the paper's linear plant has no turning "
+                                            "flight (no load factor, no lift in a bank)")
+        if self.excitation is not None and not isinstance(self.excitation, bool):
+            raise SettingError("excitation", f"must be on or off, got {self.excitation!r}")
+        if self.excitation is False and self.effective_manoeuvre == "paper":
+            raise SettingError("excitation", "off needs an outer loop (manoeuvre hold or loiter): the paper's "
+                                             "manoeuvre is its excitation")
+        radius = self.loiter_radius_m
+        minimum = min_loiter_radius_m(paper_data.V0_MPS)
+        if not (math.isfinite(radius) and radius >= minimum):
+            raise SettingError("loiter_radius_m", f"must be a finite radius of at least {minimum:.0f} m (a smaller "
+                                                  f"circle asks for a steady bank beyond what the stand-in holds, "
+                                                  f"30 deg at 25 m/s), got {radius}")
+        if self.anti_windup is not None and not isinstance(self.anti_windup, bool):
+            raise SettingError("anti_windup", f"must be on or off, got {self.anti_windup!r}")
+        omega = self.airspeed_filter_rps
+        if omega is not None and not (math.isfinite(omega) and omega >= 0):
+            raise SettingError("airspeed_filter_rps", f"must be a crossover >= 0 rad/s (0 is off), got {omega}")
 
     def _check_gust(self, gust: CosineGust) -> None:
         _positive("gust.magnitude_mps", gust.magnitude_mps)
@@ -120,6 +169,31 @@ class FlightConfig:
     @property
     def n_ticks(self) -> int:
         return int(round(self.duration_s * self.control_rate_hz))
+
+    @property
+    def effective_manoeuvre(self) -> str:
+        """The manoeuvre flown: `manoeuvre`, or the plant's default (hold on JSBSim, paper on the paper's plant)."""
+        if self.manoeuvre is not None:
+            return self.manoeuvre
+        return "paper" if self.plant == "paper" else "hold"
+
+    @property
+    def effective_excitation(self) -> bool:
+        """Whether the paper's excitation is flown: always in 'paper', by default in 'hold', not in 'loiter'."""
+        if self.excitation is not None:
+            return self.excitation
+        return self.effective_manoeuvre != "loiter"
+
+    @property
+    def effective_anti_windup(self) -> bool:
+        return (self.plant == "jsbsim") if self.anti_windup is None else self.anti_windup
+
+    @property
+    def effective_airspeed_filter_rps(self) -> float:
+        """The airspeed filter's crossover (rad/s), 0 when the law is fed the pitot's airspeed."""
+        if self.airspeed_filter_rps is not None:
+            return self.airspeed_filter_rps
+        return DEFAULT_AIRSPEED_FILTER_RPS if self.plant == "jsbsim" else 0.0
 
     @property
     def adaptive(self) -> bool:

@@ -40,7 +40,7 @@ from cosim.plants.paper import PaperFleet
 from cosim.recorder import Recorder, Recording
 from cosim.units import paper_to_si
 
-SHARED = ("plant", "aircraft", "control_rate_hz", "fdm_rate_hz", "controller")
+SHARED = ("plant", "aircraft", "control_rate_hz", "fdm_rate_hz", "controller", "effective_anti_windup")
 """Settings every flight of a fleet must share: one plant model, one clock, one control law."""
 JSBSIM_GROUP = 16
 """JSBSim flights per lockstep group. Measured on the reference machine (2 MB of L2 cache per core): a JSBSim
@@ -67,7 +67,8 @@ class FleetResult:
 
 
 def check_fleet(configs: Sequence[FlightConfig]) -> None:
-    """A `SettingError` unless the flights can fly in lockstep (`SHARED`)."""
+    """A `SettingError` unless the flights can fly in lockstep (`SHARED`), each the paper's manoeuvre fed the
+    pitot: the batched law is the paper's alone, the outer loop and the airspeed filter fly one aircraft."""
     if not configs:
         raise SettingError("configs", "a fleet needs at least one flight")
     first = configs[0]
@@ -76,6 +77,12 @@ def check_fleet(configs: Sequence[FlightConfig]) -> None:
             if getattr(config, name) != getattr(first, name):
                 raise SettingError(name, f"must be the same for every flight of a fleet; got {getattr(first, name)!r}"
                                          f" and {getattr(config, name)!r}")
+    for config in configs:
+        if config.effective_manoeuvre != "paper":
+            raise SettingError("manoeuvre", f"must be paper for a fleet (the outer loop flies alone), got "
+                                            f"{config.effective_manoeuvre!r}")
+        if config.effective_airspeed_filter_rps:
+            raise SettingError("airspeed_filter_rps", "must be 0 for a fleet (the filter flies alone)")
 
 
 def fly_fleet(configs: Sequence[FlightConfig], traces: Iterable[int] = (),
@@ -109,7 +116,9 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
     gusts = [GustTracker(c.gust, c.fdm_dt_s) for c in configs]
     planes = (_PaperFleet if first.plant == "paper" else _JSBSimFleet)(configs, model, gusts)
     n = len(configs)
-    controller = build_controller(first, model)
+    shared = (planes.u_min == planes.u_min[0]).all() and (planes.u_max == planes.u_max[0]).all()
+    limits = (planes.u_min[0], planes.u_max[0]) if shared else (planes.u_min, planes.u_max)  # one row when one
+    controller = build_controller(first, model, *limits)
     state = controller.initial_state(planes.y.copy(), tuple(c.gains for c in configs))
     noise = SensorNoise(np.array([c.snr_db for c in configs]), [c.seed for c in configs])
     metrics = FleetMetrics(configs)

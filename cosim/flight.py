@@ -3,7 +3,9 @@
 The controller is built from what the paper lets it know: C, the reference model, the gains, the
 controller period, and the sign matrix D of the SDU decomposition of a *nominal* C B. The nominal B is the
 JSBSim stand-in's linearisation (`aircraft/osprey/linear_model.json`); the controller never sees the
-plant it flies.
+plant it flies. Around the law (`controller.guided`): the outer loop of the manoeuvre (none for 'paper'),
+the actuator limits when anti-windup is on, the airspeed filter when it is on, and the airspeed the v
+output is counted from (the plant's trim).
 """
 
 from __future__ import annotations
@@ -15,17 +17,21 @@ from typing import Callable, Sequence
 import numpy as np
 
 from controller import RiseController, paper_reference_model, sdu_decompose
+from controller.airspeed_filter import AirspeedFilter
+from controller.guided import FlightController
+from controller.outer_loop import HOLD_EXCITATION, OuterLoop, Task
 from cosim import paper_data
 from cosim.aircraft import LinearModel, load_linear_model, start_point
-from cosim.bridge import Loop
+from cosim.bridge import Loop, navigation
 from cosim.config import FlightConfig
 from cosim.environment.gust import GustTracker
 from cosim.environment.noise import SensorNoise
 from cosim.gains import ControllerGains, gain_ranges, nominal_input_gain
-from cosim.observer import Observer, Outcome
+from cosim.observer import Observer, Outcome, Tick
 from cosim.plants.base import Plant
 from cosim.plants.paper import PaperPlant
 from cosim.recorder import Recorder, Recording
+from cosim.tasks import TaskRequests
 
 
 @dataclass(frozen=True)
@@ -54,10 +60,15 @@ def nominal_sign_matrix(model: LinearModel) -> np.ndarray:
     return sdu_decompose(paper_data.C @ model.B)[1]
 
 
-def build_controller(config: FlightConfig, model: LinearModel) -> RiseController:
-    """The control law `config` names, told only C, the reference model and D of the nominal `model`."""
+def build_controller(config: FlightConfig, model: LinearModel, u_min: np.ndarray | None = None,
+                     u_max: np.ndarray | None = None) -> RiseController:
+    """The control law `config` names, told only C, the reference model and D of the nominal `model`, and,
+    when `config` has anti-windup, the actuator limits `u_min`, `u_max` ((m,) or (N, m) for a batch)."""
+    anti_windup = config.effective_anti_windup and u_min is not None
     return RiseController(C=paper_data.C, D=nominal_sign_matrix(model), reference=paper_reference_model(paper_data.C),
-                          dt_s=config.control_dt_s, adaptive=config.adaptive)
+                          dt_s=config.control_dt_s, adaptive=config.adaptive,
+                          u_min=u_min if anti_windup else None, u_max=u_max if anti_windup else None,
+                          anti_windup=anti_windup)
 
 
 def controller_gains(config: FlightConfig, model: LinearModel) -> ControllerGains:
@@ -65,18 +76,49 @@ def controller_gains(config: FlightConfig, model: LinearModel) -> ControllerGain
     return ControllerGains(config.gains, gain_ranges(config.control_dt_s, nominal_input_gain(paper_data.C @ model.B)))
 
 
+def outer_task(config: FlightConfig) -> Task | None:
+    """The outer loop's task at the start: hold or loiter about home at the trim's altitude and airspeed
+    (None for the paper's manoeuvre)."""
+    manoeuvre = config.effective_manoeuvre
+    if manoeuvre == "paper":
+        return None
+    return Task(manoeuvre=manoeuvre, altitude_m=paper_data.ALTITUDE_M, airspeed_mps=paper_data.V0_MPS,
+                radius_m=config.loiter_radius_m)
+
+
+def build_flight_controller(config: FlightConfig, model: LinearModel, plant: Plant,
+                            airspeed_datum_mps: float) -> FlightController:
+    """The RISE law (`build_controller`) and around it what `config` asks for: the outer loop of its
+    manoeuvre and the airspeed filter; `airspeed_datum_mps` is the airspeed the plant's v output is counted
+    from."""
+    rise = build_controller(config, model, plant.u_min, plant.u_max)
+    outer = None if config.effective_manoeuvre == "paper" else OuterLoop(
+        rise.reference, config.control_dt_s, airspeed_datum_mps,
+        excitation=HOLD_EXCITATION if config.effective_excitation else None)
+    omega = config.effective_airspeed_filter_rps
+    airspeed_filter = AirspeedFilter(omega, config.control_dt_s) if omega > 0 else None
+    return FlightController(rise, outer, airspeed_filter, airspeed_datum_mps)
+
+
 def build_loop(config: FlightConfig, observers: Sequence[Observer]) -> tuple[Loop, Recorder]:
     """The loop of one flight, with a `Recorder` appended to the observers."""
     model = load_linear_model(config.aircraft)
     plant = build_plant(config, model)
-    controller = build_controller(config, model)
-    state = controller.initial_state(plant.outputs(), config.gains)
+    start = Tick()
+    plant.sample(start)
+    y0 = plant.outputs()
+    controller = build_flight_controller(config, model, plant, start.airspeed_mps - float(y0[1]))
+    task = outer_task(config)
+    state = controller.initial_state(y0, config.gains, navigation(start), task)
     recorder = Recorder()
     loop = Loop(plant=plant, controller=controller, state=state, gains=controller_gains(config, model),
+                tasks=TaskRequests(task, plant.home_lat_deg, plant.home_lon_deg, plant.home_alt_m,
+                                   can_loiter=config.plant == "jsbsim"),
                 noise=SensorNoise(config.snr_array(), config.seed),
                 gust=GustTracker(config.gust, plant.dt_s),
                 control_dt_s=config.control_dt_s, ratio=config.ratio,
-                n_ticks=config.n_ticks, observers=[*observers, recorder], speed=config.speed)
+                n_ticks=config.n_ticks, observers=[*observers, recorder], speed=config.speed,
+                manoeuvre=config.effective_manoeuvre)
     return loop, recorder
 
 

@@ -31,7 +31,7 @@ configuration's, whatever the rate (the paper's K = 300 is above K's bound below
 
 Records: every request becomes a `GainChange` (tick, name, asked, before, after, outcome, sender). All
 accepted ones are kept (each is a change of the flight); refused ones are kept up to `MAX_REFUSED_RECORDS`
-and counted after that (`refused_unrecorded`).
+and counted after that (`refused_unrecorded`; `cosim.records`).
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ import numpy as np
 
 from controller import RiseGains
 from cosim.observer import GainChange
+from cosim.records import RequestRecord
 
 LOOP_GAIN_LIMIT = 2.4
 """The largest K sigma dt measured stable on the paper's plant: 2.4 at 300 Hz (2.5 diverges), 2.41 at 1 kHz
@@ -58,7 +59,6 @@ LAMBDA_STEP_MAX = 0.85
 GAMMA_MIN = float(np.finfo(np.float32).tiny)
 GAMMA_STEP_MAX = 0.176
 """Gamma dt at the upper edge: 0.176 at 1 kHz (Gamma = 176), 0.182 at 500 Hz."""
-MAX_REFUSED_RECORDS = 20
 
 _VECTOR_FIELDS = {"K": "K", "BETA": "beta", "LAMBDA": "Lambda"}
 
@@ -122,9 +122,7 @@ class ControllerGains:
         self._gains = gains
         self._ranges = ranges
         self._pending: list[GainChange] = []
-        self.changes: list[GainChange] = []
-        self.refused_unrecorded = 0
-        self._refused_kept = 0
+        self._record = RequestRecord()
 
     def names(self) -> list[str]:
         return [f"{p}_{i}" for p in _VECTOR_FIELDS for i in range(1, 5)] + ["GAMMA"]
@@ -156,14 +154,18 @@ class ControllerGains:
     def apply(self, k: int) -> RiseGains:
         """Record the queued requests as made before tick `k` and return the gains now in force."""
         for change in self._pending:
-            if change.outcome == "refused":
-                if self._refused_kept == MAX_REFUSED_RECORDS:
-                    self.refused_unrecorded += 1
-                    continue
-                self._refused_kept += 1
-            self.changes.append(dataclasses.replace(change, k=k))
+            self._record.add(dataclasses.replace(change, k=k), refused=change.outcome == "refused")
         self._pending.clear()
         return self._gains
+
+    @property
+    def changes(self) -> list[GainChange]:
+        """The recorded requests (`cosim.records`)."""
+        return self._record.records
+
+    @property
+    def refused_unrecorded(self) -> int:
+        return self._record.refused_unrecorded
 
     @staticmethod
     def _with(gains: RiseGains, name: str, value: float) -> RiseGains:

@@ -12,19 +12,27 @@ Vector slots:
   perturbations from trim in the paper's input units (see `cosim.units`).
 - `K`, `beta`: the gains in use, one per output channel.
 - `gust_ned_mps`: `[north, east, down]` m/s; `wind_ned_mps` likewise.
+- `guidance`: the outer loop's commands and targets, in the slots of `controller.outer_loop.Guidance`
+  (`GUIDANCE_SLOTS`; all zeros in the paper's manoeuvre, which has no outer loop).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, Protocol
+from typing import TYPE_CHECKING, Literal, Protocol
 
 import numpy as np
+
+from controller.outer_loop import Guidance
+
+if TYPE_CHECKING:
+    from cosim.tasks import Reposition, TaskRequests
 
 
 TICK_FIELDS = (
     ("t_s", 0), ("y_meas", 4), ("y_ref", 4), ("e", 4), ("u_cmd", 4), ("u_applied", 4),
     ("K", 4), ("beta", 4), ("phi_norm", 0), ("gust_ned_mps", 3), ("gust_mps", 0),
+    ("guidance", len(Guidance._fields)),
     # the plant's block (`PLANT_FIELDS`): its outputs and telemetry, which its `sample` writes in one go
     ("y", 4), ("airspeed_mps", 0), ("alpha_rad", 0), ("beta_rad", 0), ("rates_body_rps", 3),
     ("roll_rad", 0), ("pitch_rad", 0), ("yaw_rad", 0), ("altitude_m", 0), ("lat_deg", 0), ("lon_deg", 0),
@@ -38,7 +46,9 @@ now (NED, m/s; a downdraft is +down) and `gust_mps` its magnitude (m/s, >= 0: wh
 whatever the direction); `wind_ned_mps` the wind the plant applied over its last step (NED, m/s; JSBSim's
 own total wind); `rates_body_rps` `[p, q, r]`; `accel_body_mps2` the specific force at the CG (body x, y,
 z); `velocity_ned_mps` and `position_ned_m` NED from home; `altitude_m` above sea level; `lat_deg`,
-`lon_deg` geodetic; `throttle_frac` in [0, 1]."""
+`lon_deg` geodetic; `throttle_frac` in [0, 1]; `guidance` the outer loop's (`GUIDANCE_SLOTS`)."""
+GUIDANCE_SLOTS = {name: i for i, name in enumerate(Guidance._fields)}
+"""Slot of each `Guidance` field in `Tick.guidance` (and the recording's `guidance` channel)."""
 
 
 def _offsets(fields) -> dict[str, slice]:
@@ -145,6 +155,10 @@ class RunInfo:
     home_lat_deg: float
     home_lon_deg: float
     home_alt_m: float
+    manoeuvre: str = "paper"
+    """The manoeuvre flown at the start (`controller.outer_loop.MANOEUVRES`)."""
+    tasks: TaskRequests | None = None
+    """Where a ground station may reposition the outer loop's task (None: nowhere)."""
 
 
 Status = Literal["completed", "diverged", "interrupted"]
@@ -152,13 +166,16 @@ Status = Literal["completed", "diverged", "interrupted"]
 
 @dataclass(frozen=True)
 class Outcome:
-    """How the run ended, and the gain requests made during it (refused ones past the cap only counted)."""
+    """How the run ended, and the gain requests and repositions made during it (refused ones past the cap
+    only counted)."""
 
     status: Status
     message: str
     ticks_done: int
     gain_changes: tuple[GainChange, ...] = ()
     refused_unrecorded: int = 0
+    repositions: tuple[Reposition, ...] = ()
+    repositions_unrecorded: int = 0
 
 
 class Observer(Protocol):

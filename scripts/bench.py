@@ -2,7 +2,10 @@
 
 Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim.config`):
 - `a`      the floor: bare JSBSim (`cosim.plants.fdm.JSBSimFDM`) stepping the stand-in from trim, trim controls held;
-- `b1`     the `cosim fly --gust` loop (default noise, recorder, no rerun, no MAVLink, speed 0);
+- `b1`     the `cosim fly --gust` loop flying the paper's manoeuvre under the paper's law (`--manoeuvre
+           paper --anti-windup off --airspeed-filter-rps 0`; default noise, recorder, no rerun, no MAVLink,
+           speed 0); every case below but `hold` flies that manoeuvre;
+- `hold`   `cosim fly --gust` as it is by default: the hold (the outer loop, anti-windup, the airspeed filter);
 - `b2`     the same with the controller at the FDM rate (one tick per FDM step, the worst case);
 - `c`      the same flight as `b1` on the paper's linear plant (its step = 1 / FDM rate);
 - `fleet`  `cosim.fleet.fly_fleet` of `FLEET_N` = 32 flights of `b1`'s settings, seeds 0..31, `FLEET_S` = 30 s
@@ -69,11 +72,12 @@ FLEET_N = 32
 FLEET_S = 30.0
 SINK_S = 20.0
 PAPER_RUNS = 5
-LOOP_CASES = ("a", "b1", "b2", "c", "fleet")
+LOOP_CASES = ("a", "b1", "hold", "b2", "c", "fleet")
 OTHER_CASES = ("rerun", "mavlink", "paper1", "paperN")
 LABELS = {
     "a": "bare JSBSim, trim controls held",
     "b1": "fly --gust, JSBSim, controller at default rate",
+    "hold": "b1 flying the hold (the default manoeuvre)",
     "b2": "fly --gust, JSBSim, controller at FDM rate",
     "c": "fly --gust, paper plant, controller at default rate",
     "fleet": f"fleet of {FLEET_N} b1 flights of {FLEET_S:g} s, JSBSim",
@@ -105,12 +109,13 @@ def _bare_jsbsim() -> dict:
     return {"wall_s": wall_s, "fdm_steps": n_steps, "sim_s": SIM_S, "rss_growth_mb": _peak_rss_mb() - rss0}
 
 
-def _config(plant: str, sim_s: float, control_rate_hz: float | None = None):
+def _config(plant: str, sim_s: float, control_rate_hz: float | None = None, hold: bool = False):
     from cosim.config import DEFAULT_CONTROL_RATE_HZ, FlightConfig
     from cosim.environment.gust import CosineGust
 
+    paper = {} if hold else {"manoeuvre": "paper", "anti_windup": False, "airspeed_filter_rps": 0.0}
     return FlightConfig(plant=plant, duration_s=sim_s, gust=CosineGust(), speed=0.0,
-                        control_rate_hz=control_rate_hz or DEFAULT_CONTROL_RATE_HZ)
+                        control_rate_hz=control_rate_hz or DEFAULT_CONTROL_RATE_HZ, **paper)
 
 
 def _warm_up(plant: str) -> None:
@@ -120,7 +125,8 @@ def _warm_up(plant: str) -> None:
     fly(_config(plant, 1e-3))
 
 
-def _flight(plant: str, control_rate_hz: float | None, sim_s: float = SIM_S, sink: str | None = None) -> dict:
+def _flight(plant: str, control_rate_hz: float | None, sim_s: float = SIM_S, sink: str | None = None,
+            hold: bool = False) -> dict:
     from cosim.flight import build_loop
 
     _warm_up(plant)
@@ -133,7 +139,7 @@ def _flight(plant: str, control_rate_hz: float | None, sim_s: float = SIM_S, sin
         from cosim.sinks.mavlink_sink import MavlinkSink
 
         observers.append(MavlinkSink("udpout:127.0.0.1:14550"))
-    loop, recorder = build_loop(_config(plant, sim_s, control_rate_hz), observers)
+    loop, recorder = build_loop(_config(plant, sim_s, control_rate_hz, hold), observers)
     rss0 = _peak_rss_mb()
     wall0 = time.perf_counter()
     outcome = loop.run()
@@ -182,6 +188,7 @@ def run_case(case: str) -> dict:
     runners = {
         "a": _bare_jsbsim,
         "b1": lambda: _flight("jsbsim", None),
+        "hold": lambda: _flight("jsbsim", None, hold=True),
         "b2": lambda: _flight("jsbsim", DEFAULT_FDM_RATE_HZ),
         "c": lambda: _flight("paper", None),
         "fleet": _fleet,
@@ -266,9 +273,10 @@ def main(argv: list[str] | None = None) -> int:
 def _ratios(results: dict) -> dict:
     a = results["a"]["wall_s_per_sim_s"]
     a_min = results["a"]["wall_s_min"] / results["a"]["sim_s"]
-    ratios = {f"{case}/a": results[case]["wall_s_per_sim_s"] / a for case in ("b1", "b2", "c", "fleet")}
+    cases = [case for case in ("b1", "hold", "b2", "c", "fleet") if case in results]
+    ratios = {f"{case}/a": results[case]["wall_s_per_sim_s"] / a for case in cases}
     ratios.update({f"{case}/a (fastest rounds)": results[case]["wall_s_min"] / results[case]["sim_s"] / a_min
-                   for case in ("b1", "b2", "c", "fleet")})
+                   for case in cases})
     if "paperN" in results:
         ratios["paper_speedup_N_workers"] = results["paper1"]["wall_s_median"] / results["paperN"]["wall_s_median"]
     return ratios

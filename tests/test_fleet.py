@@ -16,7 +16,8 @@ from cosim.errors import SettingError
 from cosim.flight import fly
 
 PAPER = FlightConfig(plant="paper", duration_s=1.5, gust=CosineGust(start_s=0.5))
-JSBSIM = FlightConfig(duration_s=0.8, gust=CosineGust(start_s=0.3))
+JSBSIM = FlightConfig(duration_s=0.8, gust=CosineGust(start_s=0.3), manoeuvre="paper", airspeed_filter_rps=0.0)
+"""The paper's manoeuvre, fed the pitot: what a fleet flies (with the stand-in's default anti-windup)."""
 
 
 def _paper_flights() -> list[FlightConfig]:

@@ -21,8 +21,10 @@ QUIET = (float("inf"),) * 4
 
 @pytest.fixture(scope="module")
 def gust_flight():
-    """8 s on JSBSim, the paper's downdraft from t = 4 s (after the thrust-saturating climb-in), no noise."""
-    return fly(FlightConfig(duration_s=8.0, gust=GUST, snr_db=QUIET))
+    """8 s on JSBSim, the paper's downdraft from t = 4 s (after the thrust-saturating climb-in), no noise:
+    the paper's manoeuvre under the paper's law as the paper flies it (no anti-windup, no airspeed filter)."""
+    return fly(FlightConfig(duration_s=8.0, gust=GUST, snr_db=QUIET, manoeuvre="paper", anti_windup=False,
+                            airspeed_filter_rps=0.0))
 
 
 def test_jsbsim_sees_the_analytic_gust(gust_flight):
@@ -76,6 +78,15 @@ def test_jsbsim_same_seed_same_trace_with_turbulence():
     (["fly", "--turbulence", "hurricane"], "light"),
     (["fly", "--gust", "--gust-magnitude-mps", "inf"], "--gust-magnitude-mps"),
     (["paper", "--runs", "0"], "--runs"),
+    (["fly", "--manoeuvre", "barrel-roll"], "--manoeuvre must be one of paper, hold, loiter"),
+    (["fly", "--manoeuvre", "loiter", "--plant", "paper"], "needs the jsbsim plant"),
+    (["fly", "--manoeuvre", "loiter", "--loiter-radius-m", "0"], "--loiter-radius-m"),
+    (["fly", "--manoeuvre", "loiter", "--loiter-radius-m", "nan"], "--loiter-radius-m"),
+    (["fly", "--manoeuvre", "loiter", "--loiter-radius-m", "100"], "at least 110 m"),  # needs 32 deg of bank
+    (["fly", "--excitation", "maybe"], "--excitation takes on or off"),
+    (["fly", "--manoeuvre", "paper", "--excitation", "off"], "outer loop"),
+    (["fly", "--anti-windup", "yes"], "--anti-windup takes on or off"),
+    (["fly", "--airspeed-filter-rps", "-2"], "--airspeed-filter-rps"),
 ])
 def test_bad_input_is_one_line_and_exit_2(argv, needle, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 from controller import RiseGains
-from cosim.gains import (LOOP_GAIN_LIMIT, MAX_REFUSED_RECORDS, ControllerGains, gain_ranges,
+from cosim.gains import (LOOP_GAIN_LIMIT, ControllerGains, gain_ranges,
                          nominal_input_gain)
+from cosim.records import MAX_REFUSED_RECORDS
 
 NAMES = [f"{p}_{i}" for p in ("K", "BETA", "LAMBDA") for i in range(1, 5)] + ["GAMMA"]
 SIGMA = nominal_input_gain()

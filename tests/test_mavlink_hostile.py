@@ -78,7 +78,8 @@ def resident_bytes() -> int:
 
 
 def comparable(summary: dict) -> dict:
-    return {k: v for k, v in summary.items() if k not in WALL_FIELDS + ("gain_changes", "refused_gain_changes_unrecorded")}
+    return {k: v for k, v in summary.items() if k not in WALL_FIELDS + (
+        "gain_changes", "refused_gain_changes_unrecorded", "repositions", "refused_repositions_unrecorded")}
 
 
 def test_a_hostile_peer_changes_nothing_and_is_counted():
@@ -121,4 +122,6 @@ def test_a_hostile_peer_changes_nothing_and_is_counted():
     assert stats.refused == attack.sets + commands
     recorded = len(attacked["gain_changes"]) + attacked["refused_gain_changes_unrecorded"]
     assert recorded == attack.sets and len(attacked["gain_changes"]) == 20
+    # the DO_REPOSITIONs (lat, lon 0, 0: 9000 km from home) are refused, and their records bounded likewise
+    assert not any(r["accepted"] for r in attacked["repositions"]) and len(attacked["repositions"]) == 20
     assert peak - before < 20e6  # the bound on memory growth under the flood

@@ -185,8 +185,10 @@ def test_every_stream_arrives_at_its_documented_rate(gcs, gains):
     def rate_hz(times: list[float]) -> float:
         return (len(times) - 1) / (times[-1] - times[0])
 
+    # NAV_CONTROLLER_OUTPUT goes out only when an outer loop flies (not here: the paper's manoeuvre);
+    # its rate is checked in a hold, below
     measured = {kind: rate_hz([t for t, m in gcs.received if m.get_type() == kind])
-                for kind, _ in STREAM_RATES_HZ if kind != "NAMED_VALUE_FLOAT"}
+                for kind, _ in STREAM_RATES_HZ if kind not in ("NAMED_VALUE_FLOAT", "NAV_CONTROLLER_OUTPUT")}
     for name in ERROR_NAMES:
         measured[f"NAMED_VALUE_FLOAT {name}"] = rate_hz(
             [t for t, m in gcs.received if m.get_type() == "NAMED_VALUE_FLOAT" and m.name == name])
@@ -462,7 +464,7 @@ def test_link_counters_go_out_as_statustext_at_the_end(gcs, gains):
     drive.step()
     sink.on_end(Outcome("completed", "", drive.k))
     gcs.receive(time.perf_counter() + 0.05)
-    text = "".join(m.text for m in gcs.of_type("STATUSTEXT"))
+    text = "".join(m.text for m in gcs.of_type("STATUSTEXT") if not m.text.startswith("manoeuvre:"))
     assert text.startswith("link: received 0, unparseable 1,") and f"sent {sink.stats.sent - 3}" in text
 
 

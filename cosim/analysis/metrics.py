@@ -17,6 +17,8 @@ of flights that keeps no traces (`FleetMetrics`, memory growing with the number 
   `completed` only says the flight flew its whole duration; `degraded` says whether a change made from the
   ground broke its tracking (exit codes: README, "Watching and talking to a flight").
 - `mse`: the mean of e^2 over all four outputs and every tick (the paper's Table 3).
+- `manoeuvre` (and whether the excitation flew), the outer loop's figures `hold` and `loiter`
+  (`cosim.analysis.holds`; None when not flown), and the `repositions` asked from the ground.
 Errors use the true outputs, not the noisy measurements the controller sees.
 """
 
@@ -27,6 +29,7 @@ from typing import Sequence
 import numpy as np
 
 from cosim.compiled import jit
+from cosim.analysis.holds import hold_figures, loiter_figures, outer_lines
 from cosim.config import FlightConfig
 from cosim.observer import Outcome
 from cosim.recorder import Recording
@@ -120,6 +123,8 @@ def _summary(config: FlightConfig, outcome: Outcome, n_ticks: int, wall_s: float
     return {
         "status": outcome.status,
         "message": outcome.message,
+        "manoeuvre": config.effective_manoeuvre,
+        "excitation": config.effective_excitation,
         "sim_time_s": sim_s,
         "steady_window_s": [config.duration_s - config.window_s, config.duration_s],
         "rms_error": _per(OUTPUT_NAMES, rms),
@@ -137,6 +142,10 @@ def _summary(config: FlightConfig, outcome: Outcome, n_ticks: int, wall_s: float
         "envelope": envelope,
         "gain_changes": [vars(c) for c in outcome.gain_changes],
         "refused_gain_changes_unrecorded": outcome.refused_unrecorded,
+        "repositions": [vars(r) for r in outcome.repositions],
+        "refused_repositions_unrecorded": outcome.repositions_unrecorded,
+        "hold": None,
+        "loiter": None,
     }
 
 
@@ -145,11 +154,13 @@ def summarize(recording: Recording, config: FlightConfig, wall_s: float) -> dict
     window = steady_state_mask(t_s, config)
     max_ss = np.max(np.abs(e[window]), axis=0) if window.any() else [None] * 4
     settling = gust_settling_s(recording, int(round(SETTLE_HOLD_S / config.control_dt_s)))
-    return _summary(config, recording.outcome, len(recording), wall_s, np.sqrt(np.mean(e ** 2, axis=0)), max_ss,
-                    float(np.mean(e ** 2)), np.sqrt(np.mean(recording["u_applied"] ** 2, axis=0)),
-                    np.mean(recording["saturated"], axis=0), float(np.max(recording["gust_mps"], initial=0.0)),
-                    settling, None if settling is None else gust_peak_error(recording),
-                    envelope_report(recording, config.control_dt_s))
+    summary = _summary(config, recording.outcome, len(recording), wall_s, np.sqrt(np.mean(e ** 2, axis=0)), max_ss,
+                       float(np.mean(e ** 2)), np.sqrt(np.mean(recording["u_applied"] ** 2, axis=0)),
+                       np.mean(recording["saturated"], axis=0), float(np.max(recording["gust_mps"], initial=0.0)),
+                       settling, None if settling is None else gust_peak_error(recording),
+                       envelope_report(recording, config.control_dt_s))
+    summary["hold"], summary["loiter"] = hold_figures(recording, config), loiter_figures(recording, config)
+    return summary
 
 
 class FleetMetrics:
@@ -251,7 +262,11 @@ def seconds_text(t_s: float) -> str:
 
 
 def _status_lines(summary: dict) -> list[str]:
-    return [f"status: {summary['status']}" + (f" ({summary['message']})" if summary["message"] else "")]
+    manoeuvre = summary["manoeuvre"]
+    if manoeuvre != "paper":
+        manoeuvre += f" (the paper's excitation {'on' if summary['excitation'] else 'off'})"
+    return [f"status: {summary['status']}" + (f" ({summary['message']})" if summary["message"] else ""),
+            f"manoeuvre: {manoeuvre}"]
 
 
 def _error_lines(summary: dict) -> list[str]:
@@ -319,8 +334,8 @@ def _timing_lines(summary: dict) -> list[str]:
     return [f"{summary['sim_time_s']:.1f} s simulated in {summary['wall_s']:.2f} s wall{pace}"]
 
 
-SUMMARY_SECTIONS = (_status_lines, _error_lines, _gust_lines, _input_lines, _envelope_lines, _gain_request_lines,
-                    _mavlink_lines, _timing_lines)
+SUMMARY_SECTIONS = (_status_lines, _error_lines, _gust_lines, _input_lines, outer_lines, _envelope_lines,
+                    _gain_request_lines, _mavlink_lines, _timing_lines)
 """The sections of the printed summary, in order: each takes the summary dict and returns its lines."""
 
 

@@ -49,8 +49,14 @@ _CONTROLLERS = {"rise-adaptive": "RISE + adaptive", "rise": "RISE (robust only)"
 
 
 def manoeuvre_text(config: FlightConfig) -> str:
-    """The manoeuvre flown, for titles: the paper's reference model and its input (Eq. 43)."""
-    return "the paper's reference manoeuvre (Eq. 43)"
+    """The manoeuvre flown, for titles: the paper's (Eq. 43), or the outer loop's hold or loiter."""
+    manoeuvre = config.effective_manoeuvre
+    if manoeuvre == "paper":
+        return "the paper's reference manoeuvre (Eq. 43)"
+    excitation = "with" if config.effective_excitation else "without"
+    if manoeuvre == "hold":
+        return f"hold of altitude, airspeed, wings level and heading, {excitation} the paper's excitation"
+    return f"loiter of {config.loiter_radius_m:g} m about home, {excitation} the paper's excitation"
 
 
 def run_title(config: FlightConfig) -> str:

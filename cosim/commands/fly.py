@@ -1,4 +1,9 @@
-"""`cosim fly`: trim, fly the reference manoeuvre under the controller, stream, summarise.
+"""`cosim fly`: trim, fly a manoeuvre under the controller, stream, summarise.
+
+Manoeuvres (`--manoeuvre`): `hold` (the default on JSBSim: the paper's excitation on top of holds of 60 m,
+25 m/s, wings level and the heading), `loiter` (a circle of `--loiter-radius-m` about home) and `paper`
+(the paper's open-loop u_m of Eq. 43, the default on `--plant paper`). See `cosim.config` for the options
+beside the paper's law (`--excitation`, `--anti-windup`, `--airspeed-filter-rps`).
 
 Order of events: the settings and every output path (`--json`, `--plots`, `--rerun save=PATH` or the
 default `flight.rrd`, the ports of `--rerun serve`) are checked first, then the rerun viewer is opened
@@ -25,6 +30,7 @@ import sys
 import time
 from pathlib import Path
 
+from controller.outer_loop import MANOEUVRES
 from cosim import config as cfg
 from cosim import paper_data
 from cosim.commands.outputs import Outputs, check_file, check_folder
@@ -44,6 +50,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="controller rate (%(default)g; the paper's gains need >= 300)")
     p.add_argument("--fdm-rate-hz", type=float, default=cfg.DEFAULT_FDM_RATE_HZ,
                    help="JSBSim / plant rate, a whole multiple of the controller rate (%(default)g)")
+    p.add_argument("--manoeuvre", default=None, metavar="NAME",
+                   help="|".join(MANOEUVRES) + " (default: hold on jsbsim, paper on the paper plant)")
+    p.add_argument("--excitation", default=None, metavar="on|off",
+                   help="the paper's excitation on top of the holds (default: on for hold, off for loiter)")
+    p.add_argument("--loiter-radius-m", type=float, default=cfg.DEFAULT_LOITER_RADIUS_M, metavar="R",
+                   help="loiter radius about home (%(default)g; at least the radius of a 30 deg bank)")
+    p.add_argument("--anti-windup", default=None, metavar="on|off",
+                   help="conditional integration in the law (default: on for jsbsim, off for paper)")
+    p.add_argument("--airspeed-filter-rps", type=float, default=None, metavar="W",
+                   help=f"airspeed complementary filter crossover, 0 off (default: {cfg.DEFAULT_AIRSPEED_FILTER_RPS:g} "
+                        f"on jsbsim, off on paper)")
     p.add_argument("--controller", default="rise-adaptive", help="|".join(cfg.CONTROLLERS) + " (default rise-adaptive)")
     p.add_argument("--self-tune", action="store_true", help="self-tuning K and beta, Eqs. (37)-(38)")
     p.add_argument("--gust", action="store_true", help="the paper's 1-cos gust (Eq. 42)")
@@ -85,6 +102,15 @@ def parse_snr(items: list[str]) -> tuple[float, ...]:
     return tuple(snr)
 
 
+def parse_switch(flag: str, value: str | None) -> bool | None:
+    """'on' -> True, 'off' -> False, None (not given) -> None; anything else a `UsageError`."""
+    if value is None:
+        return None
+    if value not in ("on", "off"):
+        raise UsageError(f"{flag} takes on or off, got {value!r}")
+    return value == "on"
+
+
 def config_from_args(args) -> cfg.FlightConfig:
     gust = CosineGust(args.gust_magnitude_mps, args.gust_length_m, args.gust_start_s,
                       args.gust_direction) if args.gust else None
@@ -94,7 +120,9 @@ def config_from_args(args) -> cfg.FlightConfig:
         control_rate_hz=args.control_rate_hz, fdm_rate_hz=args.fdm_rate_hz, controller=args.controller,
         gains=dataclasses.replace(base.gains, self_tune=args.self_tune), gust=gust,
         turbulence=args.turbulence, snr_db=parse_snr(args.snr_db), seed=args.seed,
-        speed=0.0 if args.speed is None else args.speed,
+        speed=0.0 if args.speed is None else args.speed, manoeuvre=args.manoeuvre,
+        excitation=parse_switch("--excitation", args.excitation), loiter_radius_m=args.loiter_radius_m,
+        anti_windup=parse_switch("--anti-windup", args.anti_windup), airspeed_filter_rps=args.airspeed_filter_rps,
     )
 
 
@@ -200,7 +228,7 @@ def _fly(config: cfg.FlightConfig, observers):
         if config.speed > 0:
             return fly(config, observers)
         step = max(1, config.n_ticks // 200)  # redraw every 0.5 % of the run
-        with progress_bar(config.n_ticks, "tick", f"fly {config.plant}", lazy=True) as bar:
+        with progress_bar(config.n_ticks, "tick", f"fly {config.plant} {config.effective_manoeuvre}", lazy=True) as bar:
             def update(k: int) -> None:
                 if (k + 1) % step == 0:
                     bar.update(step)
@@ -258,4 +286,7 @@ def settings_of(config: cfg.FlightConfig) -> dict:
             value = {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in vars(value).items()}
         out[f.name] = list(value) if isinstance(value, tuple) else value
     out["control_dt_s"], out["fdm_dt_s"] = config.control_dt_s, config.fdm_dt_s
+    out["effective"] = {"manoeuvre": config.effective_manoeuvre, "excitation": config.effective_excitation,
+                        "anti_windup": config.effective_anti_windup,
+                        "airspeed_filter_rps": config.effective_airspeed_filter_rps}
     return out

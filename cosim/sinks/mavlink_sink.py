@@ -7,7 +7,8 @@ real time when the loop is paced to real time.
 
 | message             | rate   | content                                                                   |
 |---------------------|--------|---------------------------------------------------------------------------|
-| HEARTBEAT           | 1 Hz   | MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_GENERIC, MAV_STATE_ACTIVE, armed+auto  |
+| HEARTBEAT           | 1 Hz   | MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_GENERIC, MAV_STATE_ACTIVE, armed+auto, |
+|                     |        | custom_mode = the manoeuvre (`cosim.sinks.mavlink_guidance`)              |
 | SYS_STATUS          | 1 Hz   | `SENSORS` present, enabled, healthy; no geofence (present 0, health 1 =   |
 |                     |        | "no breach", so ground stations report none); battery unknown             |
 | HOME_POSITION       | 0.5 Hz | home: the ground point below the start (lat/lon 1e-7 deg, alt mm MSL),    |
@@ -17,11 +18,14 @@ real time when the loop is paced to real time.
 | VFR_HUD             | 10 Hz  | airspeed, groundspeed m/s, heading deg, throttle %, alt m MSL, climb m/s  |
 | NAMED_VALUE_FLOAT   | 10 Hz  | tracking errors e = y - y_ref as E_Q, E_V, E_P, E_R (4 messages)          |
 | HIGHRES_IMU         | 50 Hz  | accel_body_mps2, rates_body_rps, pressure_alt = altitude_m                |
+| NAV_CONTROLLER_OUTPUT | 10 Hz | the outer loop's commands and errors (not in the paper's manoeuvre)    |
+| STATUSTEXT          | events | the manoeuvre, on the first tick and when it changes; repositions         |
 | STATUSTEXT          | at end | the link counters (`MavlinkStats`), in 50-character chunks of one id      |
 
 `SENSORS` says what the simulation has: gyros and airspeed (the measured outputs q, p, r and v),
 accelerometers and a pressure altitude (HIGHRES_IMU), and a rate controller (the law commands body
-rates and airspeed). No GPS (positions are the FDM's truth), no attitude or position control.
+rates and airspeed). With an outer loop (hold, loiter) `OUTER_LOOP_SENSORS` are added: the GPS it reads
+(the FDM's position and velocity) and its attitude, heading, altitude and (loiter) position control.
 
 The link is a checked device string (`cosim.sinks.mavlink_device`, which says what binds where).
 
@@ -39,7 +43,8 @@ Incoming traffic is read without blocking on every tick: at most `MAX_READS_PER_
   `PARAMS_PER_TICK` per tick, and a new request starts it again.
 - COMMAND_LONG / COMMAND_INT: `cosim.sinks.mavlink_commands` (a table of handlers; unknown commands
   get MAV_RESULT_UNSUPPORTED). Served here: MAV_CMD_GET_HOME_POSITION, and MAV_CMD_REQUEST_MESSAGE for
-  HOME_POSITION and every streamed message (others UNSUPPORTED). The COMMAND_ACK goes to the sender.
+  HOME_POSITION and every streamed message (others UNSUPPORTED), and with an outer loop
+  MAV_CMD_DO_REPOSITION (`cosim.sinks.mavlink_guidance`). The COMMAND_ACK goes to the sender.
 - FILE_TRANSFER_PROTOCOL (MAVFTP): there is no file system; every request gets a NAK with error
   `UnknownCommand`, so MAVProxy and QGC fall back to the parameter protocol at once.
 - MISSION_REQUEST_LIST: answered with MISSION_COUNT 0 (no mission, fence or rally points).
@@ -64,10 +69,13 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink2
 
+from controller.outer_loop import MANOEUVRES
 from cosim.errors import UsageError
-from cosim.observer import Outcome, RunInfo, Tick
+from cosim.observer import GUIDANCE_SLOTS, Outcome, RunInfo, Tick
 from cosim.sinks.mavlink_commands import Command, CommandTable
 from cosim.sinks.mavlink_device import DEFAULT_URL, parse_device
+from cosim.sinks.mavlink_guidance import (MODE_FLAGS, custom_mode, manoeuvre_text, nav_controller_output,
+                                          reposition_handler)
 from cosim.sinks.mavlink_params import GainParams, ParamEntry
 from cosim.sinks.mavlink_signing import make_codecs
 from cosim.sinks.mavlink_transport import open_transport
@@ -82,6 +90,7 @@ STREAM_RATES_HZ = (
     ("VFR_HUD", 10.0),
     ("NAMED_VALUE_FLOAT", 10.0),
     ("HIGHRES_IMU", 50.0),
+    ("NAV_CONTROLLER_OUTPUT", 10.0),
 )
 """(message, nominal rate in Hz of sim time), as in the module docstring's table."""
 
@@ -98,10 +107,19 @@ SENSORS = (
     | mavlink2.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE
     | mavlink2.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
 )
+OUTER_LOOP_SENSORS = (
+    mavlink2.MAV_SYS_STATUS_SENSOR_GPS
+    | mavlink2.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+    | mavlink2.MAV_SYS_STATUS_SENSOR_YAW_POSITION
+    | mavlink2.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+)
+LOITER_SENSORS = OUTER_LOOP_SENSORS | mavlink2.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL
 _FTP_OPCODE_NAK = 129
 _FTP_ERROR_UNKNOWN_COMMAND = 7
 _FTP_PAYLOAD_BYTES = 251
 _STATUSTEXT_CHARS = 50
+_MANOEUVRE, _CENTRE_NORTH, _CENTRE_EAST = (GUIDANCE_SLOTS[name] for name in ("manoeuvre", "centre_north_m",
+                                                                             "centre_east_m"))
 _IMU_FIELDS_ACCEL_GYRO_PRESSURE_ALT = 0b111111 | (1 << 11)
 
 
@@ -191,6 +209,7 @@ class MavlinkSink:
             "VFR_HUD": self._send_vfr_hud,
             "NAMED_VALUE_FLOAT": self._send_named_value_floats,
             "HIGHRES_IMU": self._send_highres_imu,
+            "NAV_CONTROLLER_OUTPUT": self._send_nav_controller_output,
         }
         self._by_id = {getattr(mavlink2, f"MAVLINK_MSG_ID_{name}"): send for name, send in self._senders.items()}
         self._link = self._tx = self._rx = None
@@ -199,6 +218,7 @@ class MavlinkSink:
         self._streams: tuple = ()
         self._run: RunInfo | None = None
         self._tick = Tick()
+        self._said: tuple | None = None
 
     # --- Observer -------------------------------------------------------------------------------
 
@@ -207,15 +227,26 @@ class MavlinkSink:
         self._run = run
         self._params = GainParams(run.gains)
         self._param_next = None
+        self._said = None
+        outer = run.manoeuvre != "paper"
         self._streams = tuple(
             (period_ticks(rate_hz, run.control_dt_s), self._senders[name]) for name, rate_hz in STREAM_RATES_HZ
+            if outer or name != "NAV_CONTROLLER_OUTPUT"
         )
+        if run.tasks is not None:
+            self.commands.register(mavlink2.MAV_CMD_DO_REPOSITION,
+                                   reposition_handler(run.tasks, run.home_alt_m, self._send_statustext))
         self._link = open_transport(self.device)
         self.peer = None if self.device.waits else self.device.peer_name
         self._tx, self._rx = make_codecs(self.system_id, self.component_id, self.key)
 
     def on_tick(self, tick: Tick) -> None:
         self._tick = tick
+        g = tick.guidance
+        flown = (g[_MANOEUVRE], g[_CENTRE_NORTH], g[_CENTRE_EAST])
+        if flown != self._said:
+            self._said = flown
+            self._send_statustext(manoeuvre_text(tick))
         self._poll()
         self._send_param_batch()
         for period, send in self._streams:
@@ -247,16 +278,18 @@ class MavlinkSink:
             self._tx.heartbeat_encode(
                 mavlink2.MAV_TYPE_FIXED_WING,
                 mavlink2.MAV_AUTOPILOT_GENERIC,
-                mavlink2.MAV_MODE_FLAG_SAFETY_ARMED | mavlink2.MAV_MODE_FLAG_AUTO_ENABLED,
-                0,
+                mavlink2.MAV_MODE_FLAG_SAFETY_ARMED | mavlink2.MAV_MODE_FLAG_AUTO_ENABLED | MODE_FLAGS,
+                custom_mode(tick),
                 mavlink2.MAV_STATE_ACTIVE,
             )
         )
 
     def _send_sys_status(self, tick: Tick) -> None:
         # Battery unknown: voltage UINT16_MAX, current -1, remaining -1. No geofence: absent, not breached.
-        health = SENSORS | mavlink2.MAV_SYS_STATUS_GEOFENCE
-        self._send(self._tx.sys_status_encode(SENSORS, SENSORS, health, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0))
+        flown = MANOEUVRES[custom_mode(tick)]
+        sensors = SENSORS | {"paper": 0, "hold": OUTER_LOOP_SENSORS, "loiter": LOITER_SENSORS}[flown]
+        health = sensors | mavlink2.MAV_SYS_STATUS_GEOFENCE
+        self._send(self._tx.sys_status_encode(sensors, sensors, health, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0))
 
     def _send_attitude(self, tick: Tick) -> None:
         p, q, r = (float(w) for w in tick.rates_body_rps)
@@ -312,6 +345,9 @@ class MavlinkSink:
                 _IMU_FIELDS_ACCEL_GYRO_PRESSURE_ALT,
             )
         )
+
+    def _send_nav_controller_output(self, tick: Tick) -> None:
+        self._send(nav_controller_output(self._tx, tick, _int))
 
     def _send_home_position(self, tick: Tick) -> None:
         run = self._run

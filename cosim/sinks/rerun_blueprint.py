@@ -17,11 +17,18 @@ in degrees (alpha, sideslip, bank, pitch, heading, like the inputs), rates in ra
 - `environment/gust_ned_mps`, `environment/wind_ned_mps`: three series `[north, east, down]` each, the
   1-cos gust and the total wind the plant applied (gust and turbulence); `environment/airspeed_mps`,
   `environment/altitude_m`.
+- `outer/{bank_deg, pitch_deg, altitude_m, airspeed_mps, heading_deg}`: the outer loop, two series each,
+  `[commanded, actual]`: the bank and pitch commands, the altitude held (without the excitation's swing,
+  which the actual altitude shows), the airspeed held (with the excitation's mean offset), and the heading
+  (hold) or course (loiter) steered to, against the heading flown (continuous, like `attitude`). Not
+  logged in the paper's manoeuvre, which has no outer loop.
 - `world`: NED frame (x north, y east, z down; `ViewCoordinates.RIGHT_HAND_Z_DOWN`), metres from home.
   `world/aircraft` is the aircraft's position (a translation: a frame parallel to NED that moves with
   it), `world/aircraft/attitude` its body-to-NED rotation (body axes FRD). Under that, `body` is the
   aircraft at true size (2 m span; left wing red, right wing green, fin orange) and `marker` the same
   shape `MARKER_SCALE` times larger. `world/path` holds the flown path, one line strip per chunk.
+  `world/loiter/circle` and `world/loiter/centre` draw the loiter's circle and its centre at the altitude
+  commanded, logged when a loiter starts and whenever a chunk goes out (so a reposition moves them).
 - `events`: text log (run start, gain changes, outcome); `summary`: the end-of-run summary (text).
 
 Layout (`build_blueprint`): tabs of plots on the left, one function per tab (`TABS`); on the right a 3D
@@ -67,12 +74,18 @@ ENVIRONMENT_PATHS = (GUST_PATH, WIND_PATH, "environment/airspeed_mps", "environm
 """One plot each, in the order the sink sends them."""
 ENVIRONMENT_TITLES = ("1-cos gust, NED [m/s]", "wind applied (gust + turbulence), NED [m/s]", "airspeed [m/s]",
                       "altitude [m]")
+OUTER_PATHS = ("outer/bank_deg", "outer/pitch_deg", "outer/altitude_m", "outer/airspeed_mps", "outer/heading_deg")
+"""One plot each, in the column order of the sink's outer-loop buffer."""
+OUTER_TITLES = ("bank phi [deg]", "pitch theta [deg]", "altitude [m]", "airspeed [m/s]",
+                "heading or course psi [deg]")
 WORLD_PATH = "world"
 AIRCRAFT_PATH = "world/aircraft"
 ATTITUDE_FRAME_PATH = "world/aircraft/attitude"
 BODY_PATH = "world/aircraft/attitude/body"
 MARKER_PATH = "world/aircraft/attitude/marker"
 FLIGHT_PATH_PATH = "world/path"
+LOITER_CIRCLE_PATH = "world/loiter/circle"
+LOITER_CENTRE_PATH = "world/loiter/centre"
 EVENTS_PATH = "events"
 SUMMARY_PATH = "summary"
 
@@ -127,6 +140,9 @@ def log_static_styles(rec: rr.RecordingStream, u_min: np.ndarray, u_max: np.ndar
         rec.log(path, rr.SeriesLines(names=["north", "east", "down"], colors=_NED_COLORS), static=True)
     for path, title in zip(ENVIRONMENT_PATHS[2:], ENVIRONMENT_TITLES[2:]):
         rec.log(path, rr.SeriesLines(names=[title]), static=True)
+    for path in OUTER_PATHS:
+        rec.log(path, rr.SeriesLines(names=["commanded", "actual"], colors=[_ORANGE, _BLUE], widths=[1.5, 2.0]),
+                static=True)
     _log_world(rec)
 
 
@@ -138,6 +154,18 @@ def _log_world(rec: rr.RecordingStream) -> None:
     rec.log(MARKER_PATH, rr.Transform3D(scale=MARKER_SCALE), shape, static=True)
     path_style = rr.LineStrips3D.from_fields(colors=[_ORANGE], radii=[rr.Radius.ui_points(1.5)])
     rec.log(FLIGHT_PATH_PATH, path_style, static=True)
+    rec.log(LOITER_CIRCLE_PATH, rr.LineStrips3D.from_fields(colors=[_PURPLE], radii=[rr.Radius.ui_points(1.0)]),
+            static=True)
+    rec.log(LOITER_CENTRE_PATH, rr.Points3D.from_fields(colors=[_PURPLE], radii=[rr.Radius.ui_points(5.0)]),
+            static=True)
+
+
+def loiter_circle(centre_north_m: float, centre_east_m: float, radius_m: float, altitude_m: float,
+                  n: int = 73) -> np.ndarray:
+    """`(n, 3)` NED points of a closed circle about the centre at the altitude (z = -altitude)."""
+    angle = np.linspace(0.0, 2.0 * np.pi, n)
+    return np.stack([centre_north_m + radius_m * np.cos(angle), centre_east_m + radius_m * np.sin(angle),
+                     np.full(n, -altitude_m)], axis=-1)
 
 
 def _grid_over_one(plots, wide: rrb.View, name: str) -> rrb.Container:
@@ -180,11 +208,16 @@ def environment_tab() -> rrb.Container:
                     name="Environment")
 
 
+def outer_loop_tab() -> rrb.Container:
+    return rrb.Grid(*(rrb.TimeSeriesView(origin=p, name=f"{t}, commanded and actual")
+                      for p, t in zip(OUTER_PATHS, OUTER_TITLES)), name="Outer loop")
+
+
 def summary_tab() -> rrb.View:
     return rrb.TextDocumentView(origin=SUMMARY_PATH, name="Summary")
 
 
-TABS = (tracking_tab, inputs_tab, adaptation_tab, attitude_tab, environment_tab, summary_tab)
+TABS = (tracking_tab, inputs_tab, adaptation_tab, outer_loop_tab, attitude_tab, environment_tab, summary_tab)
 """The plot tabs, left to right: add a tab by adding its function here."""
 
 

@@ -53,7 +53,8 @@ import rerun as rr
 
 from cosim.errors import SimulationError, UsageError
 from cosim.geodesy import continuous_heading_deg
-from cosim.observer import GainChange, Outcome, RunInfo, Tick
+from controller.outer_loop import Guidance
+from cosim.observer import GUIDANCE_SLOTS, TICK_SLICES, GainChange, Outcome, RunInfo, Tick
 from cosim.sinks import rerun_blueprint as layout
 
 LOOPBACK = "127.0.0.1"
@@ -66,9 +67,10 @@ LIVE_CHUNK_S = 0.25
 BATCH_CHUNK_TICKS = 512
 """Least number of ticks buffered between two sends in a run as fast as possible."""
 SENDS_PER_CHUNK = (len(layout.OUTPUT_PATHS) + len(layout.INPUT_PATHS) + len(layout.ATTITUDE_PATHS)
-                   + len(layout.ENVIRONMENT_PATHS) + 7)
-"""`send_columns` calls per chunk: outputs, inputs, attitude, environment, and errors, saturation, K, beta,
-|phi_hat|, the aircraft's position and its rotation."""
+                   + len(layout.ENVIRONMENT_PATHS) + len(layout.OUTER_PATHS) + 7)
+"""`send_columns` calls per chunk: outputs, inputs, attitude, environment, outer loop, and errors, saturation,
+K, beta, |phi_hat|, the aircraft's position and its rotation (the outer loop's only when one flies; a loiter
+adds two `log`s: its circle and centre)."""
 POSE_RATE_HZ = 25.0
 """Rate of the logged 3D pose [Hz]; every tick is kept for the plots."""
 CONNECT_TIMEOUT_S = 0.3
@@ -80,6 +82,11 @@ VIEWER_SURVIVE_S = 1.0
 before its window, and without a display it exits a few milliseconds later."""
 GRPC_FLUSH_TIMEOUT_S = 2.0
 """Longest wait at `on_end` and `close` for a live viewer to take the last data [s]."""
+_OUTER_COMMANDS = [GUIDANCE_SLOTS[name] for name in ("roll_cmd_rad", "pitch_cmd_rad", "altitude_cmd_m",
+                                                    "airspeed_cmd_mps", "course_cmd_rad")]
+_OUTER_ACTUALS = [TICK_SLICES[name].start for name in ("roll_rad", "pitch_rad", "altitude_m", "airspeed_mps",
+                                                       "yaw_rad")]
+"""The outer-loop buffer's columns: the commands (slots of `Tick.guidance`) and the actual values (`Tick.data`)."""
 _OUTCOME_LEVELS = {"completed": rr.TextLogLevel.INFO, "diverged": rr.TextLogLevel.ERROR}
 
 
@@ -234,6 +241,7 @@ class _TickBuffer:
         self.gust = np.zeros((n_rows, 3))  # NED m/s
         self.wind = np.zeros((n_rows, 3))  # NED m/s
         self.flight = np.zeros((n_rows, 2))  # [airspeed_mps, altitude_m]
+        self.outer = np.zeros((n_rows, 5, 2))  # [bank, pitch, altitude, airspeed, heading] x [commanded, actual]
         self.n_pose = 0
         self.pose_t_s = np.zeros(n_pose_rows)
         self.position_ned_m = np.zeros((n_pose_rows, 3))
@@ -269,7 +277,11 @@ class RerunSink:
         self._control_dt_s = 0.0
         self._last_point: np.ndarray | None = None
         self._last_heading_deg: float | None = None
+        self._last_course_deg: float | None = None
         self._step_gains: dict[str, float] = {}
+        self._guidance = np.zeros(len(Guidance._fields))
+        """The last tick's guidance (copied: the bridge reuses its Tick)."""
+        self._outer = False
 
     # --- opening -----------------------------------------------------------------------------------
     def open(self) -> None:
@@ -369,7 +381,9 @@ class RerunSink:
         self._pose_every = max(1, round(1.0 / (POSE_RATE_HZ * run.control_dt_s)))
         self._buf = _TickBuffer(chunk_ticks, math.ceil(chunk_ticks / self._pose_every), run.u_min, run.u_max)
         self._last_point = None
-        self._last_heading_deg = None
+        self._last_heading_deg = self._last_course_deg = None
+        self._guidance[:] = 0.0
+        self._outer = run.manoeuvre != "paper"
         self._step_gains = {name: run.gains.get(name) for name in run.gains.names()
                             if name.startswith("LAMBDA_") or name == "GAMMA"}
         layout.log_static_styles(self._rec, run.u_min, run.u_max)
@@ -406,6 +420,10 @@ class RerunSink:
         buf.gust[i] = tick.gust_ned_mps
         buf.wind[i] = tick.wind_ned_mps
         buf.flight[i] = (tick.airspeed_mps, tick.altitude_m)
+        if self._outer:
+            self._guidance[:] = tick.guidance
+            buf.outer[i, :, 0] = self._guidance[_OUTER_COMMANDS]
+            buf.outer[i, :, 1] = tick.data[_OUTER_ACTUALS]
         if tick.k % self._pose_every == 0:
             j = buf.n_pose
             buf.pose_t_s[j] = tick.t_s
@@ -522,8 +540,34 @@ class RerunSink:
         for values, path in zip((buf.gust[:n], buf.wind[:n], buf.flight[:n, 0], buf.flight[:n, 1]),
                                 layout.ENVIRONMENT_PATHS):
             send(path, values)
+        if self._outer:
+            self._send_outer(send, attitude_deg[:, 2])
         self._send_pose()
+        self._send_loiter(buf.t_s[n - 1])
         buf.n = 0
+
+    def _send_outer(self, send, heading_deg: np.ndarray) -> None:
+        """The outer loop's commanded and actual series (`layout.OUTER_PATHS`), angles in degrees."""
+        outer = self._buf.outer[:self._buf.n].copy()
+        outer[:, :2] = np.degrees(outer[:, :2])
+        outer[:, 4, 0] = continuous_heading_deg(outer[:, 4, 0], self._last_course_deg)
+        outer[:, 4, 1] = heading_deg
+        self._last_course_deg = float(outer[-1, 4, 0])
+        for j, path in enumerate(layout.OUTER_PATHS):
+            send(path, outer[:, j])
+
+    def _send_loiter(self, t_s: float) -> None:
+        """The loiter's circle and centre at the altitude commanded, when the last tick was loitering."""
+        if not self._outer:
+            return
+        g = Guidance._make(self._guidance.tolist())
+        if g.radius_m <= 0.0:
+            return
+        rec = self._rec
+        rec.set_time(layout.TIMELINE, duration=t_s)
+        rec.log(layout.LOITER_CIRCLE_PATH, rr.LineStrips3D([layout.loiter_circle(
+            g.centre_north_m, g.centre_east_m, g.radius_m, g.altitude_cmd_m)]))
+        rec.log(layout.LOITER_CENTRE_PATH, rr.Points3D([[g.centre_north_m, g.centre_east_m, -g.altitude_cmd_m]]))
 
     def _send_pose(self) -> None:
         buf, rec = self._buf, self._rec
