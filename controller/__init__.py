@@ -21,7 +21,8 @@ from controller.rise import RiseController, RiseGains, RiseState, RiseTelemetry
 from controller.sdu import SDUError, sdu_decompose
 
 __all__ = [
-    "PAPER_A_M", "PAPER_B_M", "PAPER_EXCITATION", "SineExcitation", "ReferenceModel", "ReferencePropagator", "paper_reference_input",
-    "paper_reference_input_rate", "paper_reference_model", "Regressor", "pack_parameters", "regressor_size",
+    "PAPER_A_M", "PAPER_B_M", "PAPER_EXCITATION", "SineExcitation", "ReferenceModel", "ReferencePropagator",
+    "paper_reference_input", "paper_reference_input_rate", "paper_reference_model", "Regressor", "pack_parameters",
+    "regressor_size",
     "RiseController", "RiseGains", "RiseState", "RiseTelemetry", "SDUError", "sdu_decompose", "project_ball",
 ]

@@ -4,8 +4,8 @@ Each controller tick `k` (time `t_s = k * control_dt_s`):
 1. the plant is sampled and its outputs `y = [q, v, p, r]` measured, with noise added;
 2. gain changes and repositions queued by observers (a ground station) are applied;
 3. the controller computes `u_k` from the measured outputs and the navigation sensors (`Navigation`:
-   attitude, altitude, position and ground velocity, read from the tick); it is clipped at the actuator limits (saturated ticks are counted)
-   and held (zero-order hold) over the next `ratio` FDM steps;
+   attitude, altitude, position and ground velocity, read from the tick); it is clipped at the actuator
+   limits (saturated ticks are counted) and held (zero-order hold) over the next `ratio` FDM steps;
 4. observers see the tick;
 5. the plant takes `ratio = fdm_rate_hz / control_rate_hz` steps (an integer, checked by the config),
    with the gust wind updated at every FDM step from the distance flown (the airspeed sampled at the

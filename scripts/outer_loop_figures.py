@@ -11,7 +11,7 @@ Flights (`--duration`, default 600 s; the paper's gust at 10 s, 20 dB noise on v
 thrust at its limit count the ticks whose command was clipped.
 
 Usage: python scripts/outer_loop_figures.py [--duration S] [--workers N] [--json PATH]
-(about 5 minutes of CPU; 2 workers halve the wall time on two cores).
+(about 2 minutes of CPU; 2 workers halve the wall time on two cores).
 """
 
 from __future__ import annotations

@@ -150,9 +150,10 @@ def outer_lines(summary: dict) -> list[str]:
             lines.append("loiter: the circle was never reached")
         else:
             alt = loiter["altitude_error_peak_m"]
+            alt_text = "-" if alt is None else f"{alt:.2f}"
             lines.append(f"loiter: captured at {loiter['capture_s']:.1f} s; radius error RMS "
                          f"{loiter['radius_error_rms_m']:.2f} m, peak {loiter['radius_error_peak_m']:.2f} m; "
-                         f"altitude error peak {'-' if alt is None else f'{alt:.2f}'} m after {loiter['after_s']:.1f} s")
+                         f"altitude error peak {alt_text} m after {loiter['after_s']:.1f} s")
     repositions, unrecorded = summary["repositions"], summary["refused_repositions_unrecorded"]
     if repositions or unrecorded:
         accepted = sum(r["accepted"] for r in repositions)
