@@ -258,10 +258,11 @@ class RiseController:
         """One compiled tick on a zero state (compiles, or loads the cache, now rather than at the first
         tick); if this machine cannot compile it, fall back to the reference with a warning."""
         ones = np.ones(self.m)
-        state = self.initial_state(np.zeros(self.m), RiseGains(K=ones, beta=ones, Lambda=ones, Gamma=1.0,
-                                                              phi_bound=1.0))
+        rows = self.u_min.shape[0]  # per-aircraft limits need a batch of as many aircraft
+        y0 = np.zeros(self.m) if rows == 1 else np.zeros((rows, self.m))
+        state = self.initial_state(y0, RiseGains(K=ones, beta=ones, Lambda=ones, Gamma=1.0, phi_bound=1.0))
         try:
-            self.step_compiled(state, np.zeros(self.m))
+            self.step_compiled(state, y0)
         except Exception as exc:  # a compiler failure of any kind: the reference still works
             kernel.disable(f"the compiled step failed: {type(exc).__name__}: {exc}")
             warnings.warn(f"RISE step: using the numpy reference ({kernel.unavailable_reason()})",

@@ -142,8 +142,7 @@ class Loop:
                           refused_unrecorded=self.gains.refused_unrecorded,
                           repositions=tuple(self.tasks.changes),
                           repositions_unrecorded=self.tasks.refused_unrecorded)
-        for obs in self.observers:
-            obs.on_end(outcome)
+        _finish(self.observers, outcome)
         return outcome
 
     def _tick(self, k: int, tick: Tick) -> None:
@@ -260,6 +259,16 @@ def command(u, u_min, u_max, y, alpha_rad, altitude_m, alpha_limit_rad, u_cmd, u
     for j in range(u.shape[0]):
         u_cmd[j] = u[j]
     return clip_and_screen(u, u_min, u_max, y, alpha_rad, altitude_m, alpha_limit_rad, u_applied, saturated)
+
+
+def _finish(observers: list[Observer], outcome: Outcome) -> None:
+    """Every observer's `on_end`, in order. A Ctrl-C during one (say, the rerun sink waiting for a live
+    viewer to take its last data) cuts that one short; the rest still finish, so no recording is lost."""
+    for obs in observers:
+        try:
+            obs.on_end(outcome)
+        except KeyboardInterrupt:
+            continue
 
 
 def _sleep_until(wall_s: float) -> None:

@@ -94,3 +94,23 @@ def test_ctrl_c_stops_the_run_and_keeps_the_data():
     outcome = loop.run()
     assert outcome.status == "interrupted" and presser.outcome is outcome
     assert len(recorder.recording) == 51 and recorder.recording.outcome is outcome
+
+
+def test_ctrl_c_while_an_observer_finishes_still_keeps_the_recording():
+    """A Ctrl-C inside one observer's `on_end` (the rerun sink's wait for a live viewer) spares the others."""
+    loop, recorder = build_loop(dataclasses.replace(SHORT, duration_s=0.1), [])
+
+    class CtrlCAtTheEnd:
+        def on_start(self, run):
+            pass
+
+        def on_tick(self, tick):
+            pass
+
+        def on_end(self, outcome):
+            raise KeyboardInterrupt
+
+    loop.observers.insert(0, CtrlCAtTheEnd())  # it finishes before the recorder, as the rerun sink does
+    outcome = loop.run()
+    assert outcome.status == "completed"
+    assert len(recorder.recording) == 100 and recorder.recording.outcome is outcome

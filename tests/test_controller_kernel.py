@@ -171,3 +171,17 @@ def test_a_failing_compiler_falls_back_with_a_warning(monkeypatch):
     state = ctrl.initial_state(np.zeros(4), RiseGains.paper())
     u, _ = ctrl.step(state, np.full(4, 0.01))
     assert np.all(np.isfinite(u))
+
+
+def test_per_aircraft_limits_compile_and_match_the_reference():
+    """Limits of shape (N, m), one row per aircraft (a fleet of different airframes), take the compiled
+    step (its start-up check steps a batch as wide as the limits) and agree with the reference."""
+    n = 3
+    span = np.array([[30.0], [40.0], [50.0]]) * np.ones((n, 4))
+    ctrl = _controller(anti_windup=True, u_min=-span, u_max=span)
+    assert ctrl.implementation == "compiled"
+    rng = np.random.default_rng(11)
+    ys = rng.normal(size=(500, n, 4)) * 0.02
+    runs = _run_both(ctrl, rng.normal(size=(n, 4)) * 0.02, _batch_gains(n), ys)
+    _assert_close(runs["reference"][0], runs["compiled"][0], "u")
+    assert np.any(np.abs(runs["reference"][0]) > span)  # some aircraft met their own limit

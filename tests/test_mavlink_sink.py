@@ -464,8 +464,14 @@ def test_link_counters_go_out_as_statustext_at_the_end(gcs, gains):
     drive.step()
     sink.on_end(Outcome("completed", "", drive.k))
     gcs.receive(time.perf_counter() + 0.05)
-    text = "".join(m.text for m in gcs.of_type("STATUSTEXT") if not m.text.startswith("manoeuvre:"))
+    chunks = [m for m in gcs.of_type("STATUSTEXT") if not m.text.startswith("manoeuvre:")]
+    text = "".join(m.text for m in chunks)
     assert text.startswith("link: received 0, unparseable 1,") and f"sent {sink.stats.sent - 3}" in text
+    # several chunks: one id of their own (not 0, which means a text of one chunk), in sequence
+    assert len(chunks) > 1 and {m.id for m in chunks} == {1}
+    assert [m.chunk_seq for m in chunks] == list(range(len(chunks)))
+    single = [m for m in gcs.of_type("STATUSTEXT") if m.text.startswith("manoeuvre:")]
+    assert single and all(m.id == 0 for m in single)  # the manoeuvre's text fits in one chunk
 
 
 def test_writes_from_another_port_are_counted_and_dropped(driver, gains):

@@ -20,7 +20,7 @@ real time when the loop is paced to real time.
 | HIGHRES_IMU         | 50 Hz  | accel_body_mps2, rates_body_rps, pressure_alt = altitude_m                |
 | NAV_CONTROLLER_OUTPUT | 10 Hz | the outer loop's commands and errors (not in the paper's manoeuvre)    |
 | STATUSTEXT          | events | the manoeuvre, on the first tick and when it changes; repositions         |
-| STATUSTEXT          | at end | the link counters (`MavlinkStats`), in 50-character chunks of one id      |
+| STATUSTEXT          | at end | the link counters (`MavlinkStats`), in 50-character chunks of their own id |
 
 `SENSORS` says what the simulation has: gyros and airspeed (the measured outputs q, p, r and v),
 accelerometers and a pressure altitude (HIGHRES_IMU), and a rate controller (the law commands body
@@ -228,6 +228,7 @@ class MavlinkSink:
         self._params = GainParams(run.gains)
         self._param_next = None
         self._said = None
+        self._statustext_id = 0
         outer = run.manoeuvre != "paper"
         self._streams = tuple(
             (period_ticks(rate_hz, run.control_dt_s), self._senders[name]) for name, rate_hz in STREAM_RATES_HZ
@@ -364,10 +365,16 @@ class MavlinkSink:
         )
 
     def _send_statustext(self, text: str) -> None:
-        """`text` as STATUSTEXT INFO chunks of 50 characters sharing id 1 (MAVLink 2 chunking)."""
+        """`text` as STATUSTEXT INFO chunks of 50 characters (MAVLink 2 chunking): one chunk goes with id 0
+        (the only chunk), several share an id of their own, 1, 2, ... in the order the texts are sent
+        (wrapping within 1..65535), so a ground station never joins two texts into one."""
         chunks = [text[i:i + _STATUSTEXT_CHARS] for i in range(0, len(text), _STATUSTEXT_CHARS)]
+        text_id = 0
+        if len(chunks) > 1:
+            self._statustext_id = self._statustext_id % 65535 + 1
+            text_id = self._statustext_id
         for seq, chunk in enumerate(chunks):
-            self._send(self._tx.statustext_encode(mavlink2.MAV_SEVERITY_INFO, chunk.encode("ascii"), 1, seq))
+            self._send(self._tx.statustext_encode(mavlink2.MAV_SEVERITY_INFO, chunk.encode("ascii"), text_id, seq))
 
     # --- incoming -------------------------------------------------------------------------------
 
