@@ -2,8 +2,8 @@
 
 `Recording` channels (one row per controller tick; vector slots as in `cosim.observer`):
 `t_s`, `y`, `y_meas`, `y_ref`, `e`, `u_cmd`, `u_applied`, `saturated`, `K`, `beta`, `phi_norm`,
-`gust_ned_mps` (NED), `gust_mps` (its magnitude), `wind_ned_mps`, `alpha_rad`, `airspeed_mps`, `altitude_m`, `position_ned_m`, `attitude_rad`
-(`[roll, pitch, yaw]`), `guidance` (the outer loop's, slots `cosim.observer.GUIDANCE_SLOTS`).
+`gust_ned_mps` (NED), `gust_mps` (its magnitude), `wind_ned_mps`, `alpha_rad`, `beta_rad` (sideslip),
+`airspeed_mps`, `altitude_m`, `position_ned_m`, `attitude_rad` (`[roll, pitch, yaw]`), `guidance` (the outer loop's, slots `cosim.observer.GUIDANCE_SLOTS`).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from cosim.observer import TICK_FIELDS, TICK_SLICES, TICK_WIDTH, Outcome, RunInf
 
 CHANNELS = (
     "t_s", "y", "y_meas", "y_ref", "e", "u_cmd", "u_applied", "saturated", "K", "beta", "phi_norm",
-    "gust_ned_mps", "gust_mps", "wind_ned_mps", "alpha_rad", "airspeed_mps", "altitude_m", "position_ned_m",
+    "gust_ned_mps", "gust_mps", "wind_ned_mps", "alpha_rad", "beta_rad", "airspeed_mps", "altitude_m", "position_ned_m",
     "attitude_rad", "guidance",
 )
 """The channels of a `Recording`: `Tick` fields, and `attitude_rad` = `[roll, pitch, yaw]`."""

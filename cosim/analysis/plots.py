@@ -7,7 +7,7 @@
 |                      |           | steady state (Table 1) can be read; the steady-state window is shaded    |
 | `fig7_inputs.png`    | Fig. 7    | applied (solid) and commanded (dashed) inputs, perturbations from trim,  |
 |                      |           | with the actuator limits where the plant has them                        |
-| `attitude.png`       |           | bank, pitch, heading and angle of attack                                 |
+| `attitude.png`       |           | bank, pitch, heading, angle of attack and sideslip                       |
 | `path.png`           |           | the path seen from above (north up, east right), coloured by time        |
 | `environment.png`    |           | the gust and the wind applied (NED), airspeed, altitude                  |
 
@@ -170,10 +170,11 @@ def _attitude(rec: Recording, title: str, window_s) -> plt.Figure:
     t = rec["t_s"]
     roll, pitch = np.degrees(rec["attitude_rad"][:, :2]).T
     heading = continuous_heading_deg(rec["attitude_rad"][:, 2])
-    fig, axes = _figure(title, "Attitude and angle of attack", 4)
-    for ax, values, label in zip(axes[:, 0], (roll, pitch, heading, np.degrees(rec["alpha_rad"])),
+    fig, axes = _figure(title, "Attitude, angle of attack and sideslip", 5)
+    series = (roll, pitch, heading, np.degrees(rec["alpha_rad"]), np.degrees(rec["beta_rad"]))
+    for ax, values, label in zip(axes[:, 0], series,
                                  ("bank phi [deg]", "pitch theta [deg]", "heading psi [deg]\n(0 = north, unwrapped)",
-                                  "angle of attack alpha [deg]")):
+                                  "angle of attack alpha [deg]", "sideslip beta [deg]")):
         ax.plot(t, values)
         ax.set_ylabel(label)
     return fig
