@@ -341,8 +341,21 @@ class RiseController:
         else:
             u_next, u_rate_next = (_rows(a) for a in _reference_pair("u_m_next", u_m_next, u_m_rate_next, self.m,
                                                                       data.shape[0] if state.batched else None))
-        gains = self._packed if state.gains is self._packed_for else self._packed_gains(state.gains, data.shape[0])
-        return data, y_meas if state.batched else y_meas.reshape(1, -1), u_next, u_rate_next, gains
+        return data, y_meas if state.batched else y_meas.reshape(1, -1), u_next, u_rate_next, self.gains_rows(state)
+
+    def gains_rows(self, state: RiseState) -> np.ndarray:
+        """The state's gains as the kernel reads them: packed rows, (1 or N, 3m + 3)."""
+        return self._packed if state.gains is self._packed_for else self._packed_gains(state.gains, state.data.shape[0])
+
+    def kernel_arguments(self) -> tuple[np.ndarray, np.ndarray, dict[str, int]]:
+        """(consts, layout) of the compiled step (`controller.kernel.pack_constants`) and the start of each
+        state slot in a row of `RiseState.data`, for a caller that runs the kernel in a compiled loop of
+        its own."""
+        return self._consts, self._layout, {name: sl.start for name, sl in self._slices.items()}
+
+    def state_after(self, state: RiseState, data: np.ndarray, n_ticks: int) -> RiseState:
+        """The state `n_ticks` ticks after `state`, whose array `data` the kernel computed (same gains)."""
+        return RiseState(state.k + n_ticks, data, state.gains, self._offsets, state.batched)
 
     def _result(self, state: RiseState, new: np.ndarray) -> tuple[np.ndarray, RiseState]:
         """(u_k, the state at tick k + 1) from the new state array."""

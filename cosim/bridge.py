@@ -14,6 +14,9 @@ Each controller tick `k` (time `t_s = k * control_dt_s`):
 The bridge knows the controller only through the `Controller` protocol below, and the plant through
 `cosim.plants.base.Plant`.
 
+On the paper plant, with only the recorder watching and nothing to change the flight from outside, the
+loop flies whole blocks of these ticks in one compiled call each (`cosim.blocks`), with the same results.
+
 The loop stops early on divergence (non-finite signals, |alpha| beyond the aero model's range, altitude
 below 0) or Ctrl-C; the observers' `on_end` runs in every case, so no recorded data is lost.
 """
@@ -117,18 +120,30 @@ class Loop:
         tick = Tick()
         status: Status = "completed"
         message, done = "", 0
+        from cosim.blocks import BlockFlight  # it builds on this module's compiled parts
+
+        blocks = BlockFlight.for_loop(self, tick)
         wall0 = time.perf_counter()
         try:
-            for k in range(self.n_ticks):
-                self._tick(k, tick)
-                done = k + 1
-                problem = _divergence(tick) if self._suspect else ""
+            while done < self.n_ticks:
+                k = done
+                end = k if blocks is None else blocks.block_end(k)
+                if end > k:  # a compiled block of ticks, each stepped but a suspect last one
+                    flown, suspect = blocks.fly(k, end)
+                    done = k + flown
+                    stepped = not suspect
+                else:
+                    self._tick(k, tick)
+                    done, suspect, stepped = k + 1, self._suspect, False
+                problem = _divergence(tick) if suspect else ""
+                if not (problem or stepped):
+                    self._step_plant(done - 1, tick.airspeed_mps)
+                if progress is not None:
+                    for j in range(k, done - bool(problem)):  # the ticks flown through their plant steps
+                        progress(j)
                 if problem:
                     status, message = "diverged", f"diverged at t = {tick.t_s:.3f} s: {problem}"
                     break
-                self._step_plant(k, tick.airspeed_mps)
-                if progress is not None:
-                    progress(k)
                 if self.speed > 0:
                     _sleep_until(wall0 + done * self.control_dt_s / self.speed)
         except KeyboardInterrupt:
@@ -167,12 +182,16 @@ class Loop:
         tick.beta[:] = shown.beta
         tick.data[_PHI_NORM] = shown.phi_norm
         tick.guidance[:] = shown.guidance
-        speed = self.gust.speed_mps
-        if speed != tick.data[_GUST_MPS]:  # the tick's arrays keep the last gust; only a change is written
-            tick.data[_GUST_MPS] = speed
-            np.multiply(self.gust.unit_ned, speed, out=tick.gust_ned_mps)
+        self.show_gust(tick)
         for obs in self.observers:
             obs.on_tick(tick)
+
+    def show_gust(self, tick: Tick) -> None:
+        """The gust now into the tick; the tick's arrays keep the last gust, so only a change is written."""
+        speed = self.gust.speed_mps
+        if speed != tick.data[_GUST_MPS]:
+            tick.data[_GUST_MPS] = speed
+            np.multiply(self.gust.unit_ned, speed, out=tick.gust_ned_mps)
 
     def _step_plant(self, k: int, airspeed_mps: float) -> None:
         step = self.plant.step

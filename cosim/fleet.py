@@ -187,7 +187,7 @@ class _PaperFleet:
         self.u_min, self.u_max = np.tile(self.plant.u_min, (n, 1)), np.tile(self.plant.u_max, (n, 1))
         self._w_down = np.zeros((n, self.ratio))
         self._windy = [False] * n  # a row of _w_down may be nonzero
-        self._gusty = [(i, _first_gust_tick(g, self.ratio)) for i, g in enumerate(gusts) if g.gust is not None]
+        self._gusty = [(i, g.first_tick(self.ratio)) for i, g in enumerate(gusts) if g.gust is not None]
         """(flight, the first tick whose steps may meet its gust) of the gusts still to pass"""
         self._read()
 
@@ -246,8 +246,7 @@ class _JSBSimFleet:
         self._wind_sent = [None] * len(self.plants)
         fdms = [p.fdm for p in self.plants]
         self._flight = [(f, f.command_writers, f.raw_step, f.flight_state_readers) for f in fdms]
-        self._gust_from = [_first_gust_tick(g, self.ratio) if c.gust is not None else -1
-                           for g, c in zip(gusts, configs)]
+        self._gust_from = [g.first_tick(self.ratio) for g in gusts]
         """Per flight the first tick whose steps may meet its gust (-1: none, or passed)."""
         self._raw = [value for f in fdms for value in (read() for read in f.flight_state_readers)]
         self._steps = range(self.ratio)
@@ -296,12 +295,6 @@ class _JSBSimFleet:
     def run_info(self, i: int) -> tuple[str, float, tuple[float, float, float]]:
         p = self.plants[i]
         return p.name, p.dt_s, (p.home_lat_deg, p.home_lon_deg, p.home_alt_m)
-
-def _first_gust_tick(tracker: GustTracker, ratio: int) -> int:
-    """The first tick k whose plant steps reach the gust's start step ((k + 1) * ratio > start): before it the
-    tracker's wind is calm and it flies no distance, so it need not be asked."""
-    return max(0, tracker.start_step // ratio)
-
 
 class _Traces:
     """Recorders of the traced flights, fed `Tick`s built from the fleet's arrays."""

@@ -58,6 +58,15 @@ class Recorder:
         self._saturated[k] = tick.saturated
         self._n = k + 1
 
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, int]:
+        """For a writer that fills rows itself (`cosim.blocks`): the rows (n_ticks, `TICK_WIDTH`), the
+        saturation flags (n_ticks, 4) and the first free row; `wrote(n)` then counts what it filled."""
+        return self._rows, self._saturated, self._n
+
+    def wrote(self, n_rows: int) -> None:
+        """`n_rows` more rows were filled through `arrays`."""
+        self._n += n_rows
+
     def on_end(self, outcome: Outcome) -> None:
         rows = self._rows[: self._n]
         channels = {"saturated": self._saturated[: self._n], "attitude_rad": rows[:, _ATTITUDE]}

@@ -70,6 +70,12 @@ class GustTracker:
         """The gust has passed (or there is none): from now on the wind is calm whatever is flown."""
         return self.gust is None or self.distance_m > 2.0 * self.gust.length_m
 
+    def first_tick(self, ratio: int) -> int:
+        """The first controller tick k (of `ratio` FDM steps each) whose steps reach the gust's start step
+        ((k + 1) * ratio > start): before it the wind is calm and no distance is flown, so the tracker need
+        not be asked. Without a gust: -1."""
+        return -1 if self.gust is None else max(0, self.start_step // ratio)
+
     def wind_ned_mps(self, fdm_step: int, airspeed_mps: float) -> np.ndarray:
         """Wind to apply over FDM step `fdm_step` (integer), given the current airspeed. Outside the gust it
         is one and the same read-only zero array, so a caller may skip re-sending an unchanged wind."""

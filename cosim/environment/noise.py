@@ -40,12 +40,19 @@ class SensorNoise:
 
     def sample(self, k: int, y_ref: np.ndarray) -> np.ndarray:
         """Noise for tick `k` (0-based, called once per tick in order), given the reference output."""
-        if k - self._block_start >= BLOCK_TICKS:
-            self._draw(k)
-        draws = self._block[k - self._block_start]
+        block, start, _, _ = self.arrays_at(k)
+        draws = block[k - start]
         if y_ref.ndim == 2:
             return _noise(k, y_ref, self._power_sum, self._inv_snr, draws)
         return _noise(k, y_ref.reshape(1, 4), self._power_sum, self._inv_snr, draws)[0]
+
+    def arrays_at(self, k: int) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+        """What `_noise` reads from tick `k` on: the block of standard normals holding tick k's (drawn now
+        if need be; (BLOCK_TICKS, N, 4), valid for ticks start .. start + BLOCK_TICKS - 1), its first tick
+        `start`, the running power sums (N, 4, updated in place) and 10^(-snr/10) (N, 4)."""
+        if k - self._block_start >= BLOCK_TICKS:
+            self._draw(k)
+        return self._block, self._block_start, self._power_sum, self._inv_snr
 
     def _draw(self, k: int) -> None:
         self._block_start = k

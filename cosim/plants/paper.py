@@ -140,6 +140,18 @@ class PaperPlant:
         self._lat = PLANT_FIELDS.start + _TELEMETRY_COLUMNS[PLANT_FIELD_NAMES.index("lat_deg")]
 
     @property
+    def frame(self) -> LocalFrame:
+        return self.fleet.frame
+
+    def compiled_arguments(self) -> tuple:
+        """What a compiled loop passes to `_advance` and `_telemetry` to step and sample this aircraft as
+        `step` and `sample` do: x (1, 8), the inputs held (1, 4), the wind (1, 1), the constants, the
+        aux (1, width), the output slots and the telemetry columns; `set_input` and `set_wind_ned_mps`
+        write the inputs and the wind."""
+        f = self.fleet
+        return f.x, f._u, self._w, f._consts, f._aux, _Y_SLOTS, _TELEMETRY_COLUMNS
+
+    @property
     def x(self) -> np.ndarray:
         """The state (8,)."""
         return self.fleet.x[0]

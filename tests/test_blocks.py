@@ -1,0 +1,54 @@
+"""The paper plant's compiled blocks of ticks (`cosim.blocks`): the very trace of the tick-by-tick loop."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cosim.blocks import BlockFlight
+from cosim.config import FlightConfig
+from cosim.environment.gust import CosineGust
+from cosim.environment.noise import BLOCK_TICKS
+from cosim.flight import build_loop, fly
+from cosim.observer import Tick
+
+# 4.5 s: the gust's ticks (from 0.5 s) fly tick by tick between blocks, and the noise draws a second block
+PAPER = FlightConfig(plant="paper", duration_s=4.5, gust=CosineGust(start_s=0.5),
+                     x0=(0.5, 0.01, 0.02, 0.01, 0.01, 0.02, 0.02, 0.01))
+
+
+class Idle:
+    """An observer that only looks: with it the loop flies tick by tick."""
+
+    def on_start(self, run):
+        pass
+
+    def on_tick(self, tick):
+        pass
+
+    def on_end(self, outcome):
+        pass
+
+
+@pytest.mark.parametrize("config", [PAPER, dataclasses.replace(PAPER, seed=7, gust=None),
+                                    dataclasses.replace(PAPER, duration_s=2.0, control_rate_hz=100.0)],
+                         ids=["gust", "calm", "diverging"])
+def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config):
+    assert BlockFlight.for_loop(build_loop(config, [])[0], Tick()) is not None
+    assert BlockFlight.for_loop(build_loop(config, [Idle()])[0], Tick()) is None
+    ticks = []
+    fast = fly(config, progress=ticks.append)
+    slow = fly(config, [Idle()])
+    assert fast.outcome == slow.outcome
+    assert ticks == list(range(fast.outcome.ticks_done - (fast.outcome.status == "diverged")))
+    for name in slow.recording.channels:
+        np.testing.assert_array_equal(fast.recording[name], slow.recording[name], err_msg=name)
+    if config.control_rate_hz == 100.0:
+        assert fast.outcome.status == "diverged"
+    else:
+        assert fast.outcome.status == "completed" and config.n_ticks > BLOCK_TICKS
+
+
+def test_the_jsbsim_plant_and_the_outer_loop_fly_tick_by_tick():
+    for config in (dataclasses.replace(PAPER, plant="jsbsim"), dataclasses.replace(PAPER, manoeuvre="hold")):
+        assert BlockFlight.for_loop(build_loop(config, [])[0], Tick()) is None
