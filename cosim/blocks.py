@@ -1,23 +1,27 @@
-"""The paper plant's flight in compiled blocks of ticks, when only the recorder watches.
+"""Ticks fused into compiled calls, when only the recorder watches the paper's law.
 
-`cosim.bridge.Loop` makes about ten Python calls per controller tick; on the paper plant, whose steps are
-a microsecond each, that glue is most of the cost. When nothing can change the flight from outside and
-nothing but the `Recorder` looks at it, the loop hands whole blocks of ticks to one compiled call
-(`_fly_block`) instead. It runs the very same compiled parts in the very same order as the loop's tick
-(the plant's telemetry, the noise, the measurement, the RISE kernel, the clip and screen, the plant's
-steps) and writes each tick into the recorder's preallocated rows, so the trace is bit for bit the one
-the tick-by-tick loop records (tested).
+`cosim.bridge.Loop` makes about ten Python calls per controller tick, a microsecond or more each. When
+nothing can change the flight from outside and nothing but the `Recorder` looks at it, the loop hands its
+ticks to `FusedFlight.fly` instead, which runs the very same compiled parts in the very same order as the
+loop's tick and writes each tick into the recorder's preallocated rows, so the trace is bit for bit the
+one the tick-by-tick loop records (tested):
+- the controller's part of a tick (the noise, the measurement, the RISE kernel, the clip and screen, the
+  telemetry, the recorder's row) is one compiled call, `_control`;
+- on the JSBSim stand-in each tick is flown alone: the plant is sampled, set and stepped from Python
+  (JSBSim's own calls) around `_control`;
+- on the paper plant whole blocks of ticks are one compiled call (`_fly_block`: the plant's telemetry,
+  `_control`, the plant's steps, tick after tick).
 
-A block is flown (`BlockFlight.block_end`) only when all of this holds, else the loop flies tick by tick:
-- the plant is `PaperPlant`, the observers are one `Recorder`, the loop is not paced (`speed` 0);
+Ticks are fused (`FusedFlight.block_end`) only when all of this holds, else the loop flies tick by tick:
+- the observers are one `Recorder`, the loop is not paced (`speed` 0);
 - the controller is the paper's law alone (`FlightController` with no outer loop and no airspeed
   filter), by its compiled kernel;
-- no gain change or reposition is pending, and the block's ticks are calm: all before the gust's first
-  tick or all after it has passed (the gust's ticks fly tick by tick);
-- the block stays within one block of the noise's draws, and holds at most `BLOCK_TICKS` ticks, so a
-  Ctrl-C is seen within about a millisecond.
+- no gain change or reposition is pending;
+- on the paper plant: the block's ticks are calm, all before the gust's first tick or all after it has
+  passed (the gust's ticks fly one by one), the block stays within one block of the noise's draws, and it
+  holds at most `BLOCK_TICKS` ticks, so a Ctrl-C is seen within about a millisecond.
 
-A block stops after a tick that the screen finds suspect (`cosim.bridge.clip_and_screen`), with that tick
+A block (or a tick) stops after a tick that the screen finds suspect (`cosim.bridge.clip_and_screen`), with that tick
 recorded and its plant steps not taken: the loop then asks `divergence_reason`, as after any tick.
 The reference input u_m(t_{k+1}) of each tick is evaluated in Python before the block, by the reference
 model's own functions.
@@ -49,12 +53,13 @@ _LAT, _LON, _NORTH, _EAST = (TICK_SLICES[name].start for name in ("lat_deg", "lo
 _EAST += 1
 
 
-class BlockFlight:
-    """The compiled blocks of one `Loop` (`for_loop` says whether it may have them)."""
+class FusedFlight:
+    """The fused ticks of one `Loop` (`for_loop` says whether it may have them)."""
 
     def __init__(self, loop, tick: Tick) -> None:
         self.loop = loop
         self.plant = loop.plant
+        self.blocks = isinstance(loop.plant, paper.PaperPlant)
         self.recorder: Recorder = loop.observers[0]
         rise = loop.controller.rise
         self.rise = rise
@@ -62,33 +67,33 @@ class BlockFlight:
         self._consts, self._layout = consts, layout
         self._slots = np.array([starts[name] for name in ("y_m", "u_last", "K", "beta", "phi_norm")], dtype=np.int64)
         self._tick = tick
-        d = tick.data
-        self._views = (d[PLANT_FIELDS].reshape(1, -1), tick.y, tick.y_meas.reshape(1, -1), tick.y_ref, tick.e,
-                       tick.u_cmd, tick.u_applied, tick.saturated)
+        self._views = (tick.y, tick.y_meas.reshape(1, -1), tick.y_ref, tick.e, tick.u_cmd, tick.u_applied,
+                       tick.saturated)
+        self._plant_block = tick.data[PLANT_FIELDS].reshape(1, -1)
         self._u_next = np.zeros((BLOCK_TICKS, rise.m))
         self._u_rate_next = np.zeros((BLOCK_TICKS, rise.m))
         self._calm_until = loop.gust.first_tick(loop.ratio)
 
     @staticmethod
-    def for_loop(loop, tick: Tick) -> BlockFlight | None:
-        """The blocks of `loop` when its settings allow them (module docstring), else None."""
+    def for_loop(loop, tick: Tick) -> FusedFlight | None:
+        """The fused ticks of `loop` when its settings allow them (module docstring), else None."""
         ctrl = loop.controller
-        if (numba is None or not isinstance(loop.plant, paper.PaperPlant) or loop.speed > 0
-                or len(loop.observers) != 1 or type(loop.observers[0]) is not Recorder
+        if (numba is None or loop.speed > 0 or len(loop.observers) != 1 or type(loop.observers[0]) is not Recorder
                 or not isinstance(ctrl, FlightController) or ctrl.outer is not None
                 or ctrl.airspeed_filter is not None or ctrl.rise.implementation != "compiled"):
             return None
-        return BlockFlight(loop, tick)
+        return FusedFlight(loop, tick)
 
     def block_end(self, k: int) -> int:
-        """The end (exclusive) of the block that may be flown from tick `k`; `k` itself when tick k must be
-        flown by the loop."""
+        """The end (exclusive) of the ticks that may be fused from tick `k` on; `k` itself when tick k must
+        be flown by the loop."""
         loop = self.loop
         if loop.gains.pending or loop.tasks.pending:
             return k
+        if not self.blocks:
+            return k + 1
         end = min(loop.n_ticks, k + BLOCK_TICKS)
-        gust = loop.gust
-        if not gust.finished:
+        if not loop.gust.finished:
             if k >= self._calm_until:
                 return k
             end = min(end, self._calm_until)
@@ -98,63 +103,88 @@ class BlockFlight:
     def fly(self, k: int, end: int) -> tuple[int, bool]:
         """Fly ticks k .. end - 1 (at most; `block_end`). Returns how many were flown and whether the last was
         suspect (recorded, its plant steps not taken)."""
-        loop, rise, plant = self.loop, self.rise, self.plant
+        loop, rise, plant, tick = self.loop, self.rise, self.plant, self._tick
         state = loop.state
         rise_state = state.rise
-        t_next = [(j + 1) * rise.dt_s for j in range(rise_state.k, rise_state.k + end - k)]
         u_m, u_m_rate = rise.reference.u_m, rise.reference.u_m_rate
-        for i, t in enumerate(t_next):
+        for i, j in enumerate(range(rise_state.k, rise_state.k + end - k)):
+            t = (j + 1) * rise.dt_s
             self._u_next[i] = u_m(t)
             self._u_rate_next[i] = u_m_rate(t)
         draws, draws_start, power_sum, inv_snr = loop.noise.arrays_at(k)
-        loop.show_gust(self._tick)  # constant over the block: its ticks are calm
+        loop.show_gust(tick)  # the gust changes only in the plant's steps
         rows, saturated_rows, row0 = self.recorder.arrays()
-        flown, suspect, data = _fly_block(
-            k, end, loop.ratio, loop.control_dt_s, self._tick.data, *self._views, rows, saturated_rows, row0,
-            *plant.compiled_arguments(), draws, draws_start, power_sum, inv_snr, rise_state.data,
-            rise.gains_rows(rise_state), self._u_next, self._u_rate_next, self._consts, self._layout, self._slots,
-            plant.u_min, plant.u_max, ALPHA_LIMIT_RAD, _TICK_AT)
+        control = (*self._views, rows, saturated_rows, row0, draws, draws_start, power_sum, inv_snr,
+                   rise_state.data, rise.gains_rows(rise_state), self._u_next, self._u_rate_next, self._consts,
+                   self._layout, self._slots, plant.u_min, plant.u_max, ALPHA_LIMIT_RAD, _TICK_AT)
+        if self.blocks:
+            flown, suspect, data = _fly_block(k, end, loop.ratio, loop.control_dt_s, tick.data, self._plant_block,
+                                              *plant.compiled_arguments(), *control)
+        else:
+            tick.data[_TICK_AT[0]] = k * loop.control_dt_s
+            plant.sample(tick)
+            suspect, data = _control(k, 0, tick.data, *control)
+            flown = 1
         self.recorder.wrote(flown)
-        airspeed = float(self._tick.y_meas[1]) + loop.controller.airspeed_datum_mps
+        airspeed = float(tick.y_meas[1]) + loop.controller.airspeed_datum_mps
         loop.state = dataclasses.replace(state, rise=rise.state_after(rise_state, data, flown), airspeed_mps=airspeed)
-        self._tick.k = k + flown - 1
-        block = rows[row0:row0 + flown]
-        block[:, _LAT], block[:, _LON] = plant.frame.geodetic(block[:, _NORTH], block[:, _EAST])
-        self._tick.data[_LAT], self._tick.data[_LON] = block[-1, _LAT], block[-1, _LON]
+        tick.k = k + flown - 1
+        if self.blocks:
+            block = rows[row0:row0 + flown]
+            block[:, _LAT], block[:, _LON] = plant.frame.geodetic(block[:, _NORTH], block[:, _EAST])
+            tick.data[_LAT], tick.data[_LON] = block[-1, _LAT], block[-1, _LON]
+        else:
+            plant.set_input(tick.u_applied)
+            if not suspect:
+                loop._step_plant(k, tick.airspeed_mps)
         return flown, suspect
 
 
 @jit
-def _fly_block(k0, k1, ratio, control_dt_s, data, plant_block, y, y_meas, y_ref, e, u_cmd, u_applied, saturated,
-               rows, saturated_rows, row0, x, u_plant, w_down, plant_consts, aux, y_slots, columns, draws, draws_start,
-               power_sum, inv_snr, rise, gains, u_next, u_rate_next, rise_consts, layout, slots, u_min, u_max,
-               alpha_limit_rad, tick_at):
-    """Ticks k0 .. k1 - 1 of `cosim.bridge.Loop._tick` and `_step_plant` on the paper plant (module
-    docstring), into `data` (`Tick.data`, whose views the vector arguments are) and the recorder's rows
-    from `row0` (lat/lon left to the caller). Returns (ticks flown, the last was suspect, the RISE state
-    array after them)."""
-    t_at, alpha_at, altitude_at, k_at, beta_at, phi_norm_at = (tick_at[0], tick_at[1], tick_at[2], tick_at[3],
-                                                              tick_at[4], tick_at[5])
+def _control(k, j, data, y, y_meas, y_ref, e, u_cmd, u_applied, saturated, rows, saturated_rows, row0, draws,
+             draws_start, power_sum, inv_snr, rise, gains, u_next, u_rate_next, rise_consts, layout, slots, u_min,
+             u_max, alpha_limit_rad, tick_at):
+    """The controller's part of tick k, the j-th of its block (`cosim.bridge.Loop._tick` after the plant's
+    sample, the plant's input left to the caller), into `data` (`Tick.data`, whose views the vector
+    arguments are) and the recorder's row `row0 + j`. Returns (the tick is suspect, the RISE state array
+    after it)."""
+    alpha_at, altitude_at, k_at, beta_at, phi_norm_at = tick_at[1], tick_at[2], tick_at[3], tick_at[4], tick_at[5]
     y_m_at, u_at, gain_k_at, gain_beta_at, rise_phi_norm_at = slots[0], slots[1], slots[2], slots[3], slots[4]
     m = y.shape[0]
+    reference = rise[0:1, y_m_at:y_m_at + m]
+    noise = _noise(k, reference, power_sum, inv_snr, draws[k - draws_start])
+    _measure(y, reference[0], noise[0], y_ref, y_meas[0], e)
+    rise = _rise_step(k, rise, gains, y_meas, u_next[j:j + 1], u_rate_next[j:j + 1], rise_consts, layout)
+    u = rise[0, u_at:u_at + m]
+    suspect = _command(u, u_min, u_max, y, data[alpha_at], data[altitude_at], alpha_limit_rad, u_cmd, u_applied,
+                       saturated)
+    for i in range(m):
+        data[k_at + i] = rise[0, gain_k_at + i]
+        data[beta_at + i] = rise[0, gain_beta_at + i]
+    data[phi_norm_at] = rise[0, rise_phi_norm_at]
+    rows[row0 + j] = data
+    saturated_rows[row0 + j] = saturated
+    return suspect, rise
+
+
+@jit
+def _fly_block(k0, k1, ratio, control_dt_s, data, plant_block, x, u_plant, w_down, plant_consts, aux, y_slots,
+               columns, y, y_meas, y_ref, e, u_cmd, u_applied, saturated, rows, saturated_rows, row0, draws,
+               draws_start, power_sum, inv_snr, rise, gains, u_next, u_rate_next, rise_consts, layout, slots, u_min,
+               u_max, alpha_limit_rad, tick_at):
+    """Ticks k0 .. k1 - 1 of `cosim.bridge.Loop._tick` and `_step_plant` on the paper plant (module
+    docstring): per tick the plant's telemetry into `plant_block` (lat/lon left to the caller), `_control`
+    (its arguments from `y` on), the input, the plant's steps. Returns (ticks flown, the last was suspect,
+    the RISE state array after them)."""
     for k in range(k0, k1):
-        data[t_at] = k * control_dt_s
-        paper._telemetry(x, plant_consts, aux, plant_block, columns)
-        reference = rise[0:1, y_m_at:y_m_at + m]
-        noise = _noise(k, reference, power_sum, inv_snr, draws[k - draws_start])
-        _measure(y, reference[0], noise[0], y_ref, y_meas[0], e)
         j = k - k0
-        rise = _rise_step(k, rise, gains, y_meas, u_next[j:j + 1], u_rate_next[j:j + 1], rise_consts, layout)
-        u = rise[0, u_at:u_at + m]
-        suspect = _command(u, u_min, u_max, y, data[alpha_at], data[altitude_at], alpha_limit_rad, u_cmd,
-                           u_applied, saturated)
-        for i in range(m):
+        data[tick_at[0]] = k * control_dt_s
+        paper._telemetry(x, plant_consts, aux, plant_block, columns)
+        suspect, rise = _control(k, j, data, y, y_meas, y_ref, e, u_cmd, u_applied, saturated, rows,
+                                 saturated_rows, row0, draws, draws_start, power_sum, inv_snr, rise, gains, u_next,
+                                 u_rate_next, rise_consts, layout, slots, u_min, u_max, alpha_limit_rad, tick_at)
+        for i in range(y.shape[0]):
             u_plant[0, i] = u_applied[i]
-            data[k_at + i] = rise[0, gain_k_at + i]
-            data[beta_at + i] = rise[0, gain_beta_at + i]
-        data[phi_norm_at] = rise[0, rise_phi_norm_at]
-        rows[row0 + j] = data
-        saturated_rows[row0 + j] = saturated
         if suspect:
             return j + 1, True, rise
         for _ in range(ratio):

@@ -14,8 +14,9 @@ Each controller tick `k` (time `t_s = k * control_dt_s`):
 The bridge knows the controller only through the `Controller` protocol below, and the plant through
 `cosim.plants.base.Plant`.
 
-On the paper plant, with only the recorder watching and nothing to change the flight from outside, the
-loop flies whole blocks of these ticks in one compiled call each (`cosim.blocks`), with the same results.
+With only the recorder watching the paper's law and nothing to change the flight from outside, the loop
+fuses these steps into compiled calls (`cosim.blocks`: one per tick on JSBSim, one per block of ticks on
+the paper plant), with the same results.
 
 The loop stops early on divergence (non-finite signals, |alpha| beyond the aero model's range, altitude
 below 0) or Ctrl-C; the observers' `on_end` runs in every case, so no recorded data is lost.
@@ -120,15 +121,15 @@ class Loop:
         tick = Tick()
         status: Status = "completed"
         message, done = "", 0
-        from cosim.blocks import BlockFlight  # it builds on this module's compiled parts
+        from cosim.blocks import FusedFlight  # it builds on this module's compiled parts
 
-        blocks = BlockFlight.for_loop(self, tick)
+        blocks = FusedFlight.for_loop(self, tick)
         wall0 = time.perf_counter()
         try:
             while done < self.n_ticks:
                 k = done
                 end = k if blocks is None else blocks.block_end(k)
-                if end > k:  # a compiled block of ticks, each stepped but a suspect last one
+                if end > k:  # fused ticks, each stepped but a suspect last one
                     flown, suspect = blocks.fly(k, end)
                     done = k + flown
                     stepped = not suspect

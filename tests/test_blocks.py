@@ -1,11 +1,11 @@
-"""The paper plant's compiled blocks of ticks (`cosim.blocks`): the very trace of the tick-by-tick loop."""
+"""Fused ticks (`cosim.blocks`): the very trace of the tick-by-tick loop, on both plants."""
 
 import dataclasses
 
 import numpy as np
 import pytest
 
-from cosim.blocks import BlockFlight
+from cosim.blocks import FusedFlight
 from cosim.config import FlightConfig
 from cosim.environment.gust import CosineGust
 from cosim.environment.noise import BLOCK_TICKS
@@ -31,11 +31,13 @@ class Idle:
 
 
 @pytest.mark.parametrize("config", [PAPER, dataclasses.replace(PAPER, seed=7, gust=None),
-                                    dataclasses.replace(PAPER, duration_s=2.0, control_rate_hz=100.0)],
-                         ids=["gust", "calm", "diverging"])
+                                    dataclasses.replace(PAPER, duration_s=2.0, control_rate_hz=100.0),
+                                    dataclasses.replace(PAPER, plant="jsbsim", duration_s=1.5, x0=(0.0,) * 8,
+                                                        manoeuvre="paper", airspeed_filter_rps=0.0)],
+                         ids=["gust", "calm", "diverging", "jsbsim"])
 def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config):
-    assert BlockFlight.for_loop(build_loop(config, [])[0], Tick()) is not None
-    assert BlockFlight.for_loop(build_loop(config, [Idle()])[0], Tick()) is None
+    assert FusedFlight.for_loop(build_loop(config, [])[0], Tick()) is not None
+    assert FusedFlight.for_loop(build_loop(config, [Idle()])[0], Tick()) is None
     ticks = []
     fast = fly(config, progress=ticks.append)
     slow = fly(config, [Idle()])
@@ -46,9 +48,8 @@ def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config):
     if config.control_rate_hz == 100.0:
         assert fast.outcome.status == "diverged"
     else:
-        assert fast.outcome.status == "completed" and config.n_ticks > BLOCK_TICKS
+        assert fast.outcome.status == "completed" and (config.plant == "jsbsim" or config.n_ticks > BLOCK_TICKS)
 
 
-def test_the_jsbsim_plant_and_the_outer_loop_fly_tick_by_tick():
-    for config in (dataclasses.replace(PAPER, plant="jsbsim"), dataclasses.replace(PAPER, manoeuvre="hold")):
-        assert BlockFlight.for_loop(build_loop(config, [])[0], Tick()) is None
+def test_the_outer_loop_flies_tick_by_tick():
+    assert FusedFlight.for_loop(build_loop(dataclasses.replace(PAPER, manoeuvre="hold"), [])[0], Tick()) is None
