@@ -29,12 +29,10 @@ model's own functions.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from controller import kernel
-from controller.guided import FlightController
+from controller.guided import FlightController, FlightState
 from cosim.bridge import ALPHA_LIMIT_RAD
 from cosim.bridge import command as _command
 from cosim.bridge import measure as _measure
@@ -46,8 +44,9 @@ from cosim.recorder import Recorder
 
 BLOCK_TICKS = 256
 """The most ticks one compiled call flies (a quarter of a second at 1 kHz)."""
-_TICK_AT = np.array([TICK_SLICES[name].start for name in ("t_s", "alpha_rad", "altitude_m", "K", "beta",
-                                                           "phi_norm")], dtype=np.int64)
+_TICK_FIELDS = ("t_s", "alpha_rad", "altitude_m", "K", "beta", "phi_norm", "y", "y_ref", "e", "u_cmd", "u_applied")
+_RISE_SLOTS = ("y_m", "u_last", "K", "beta", "phi_norm")
+"""The starts that `_control` reads from `at`: these fields of `Tick.data`, then these slots of a RISE state row."""
 _LAT, _LON, _NORTH, _EAST = (TICK_SLICES[name].start for name in ("lat_deg", "lon_deg", "position_ned_m",
                                                                   "position_ned_m"))
 _EAST += 1
@@ -64,14 +63,15 @@ class FusedFlight:
         rise = loop.controller.rise
         self.rise = rise
         consts, layout, starts = rise.kernel_arguments()
-        self._consts, self._layout = consts, layout
-        self._slots = np.array([starts[name] for name in ("y_m", "u_last", "K", "beta", "phi_norm")], dtype=np.int64)
+        at = np.array([TICK_SLICES[name].start for name in _TICK_FIELDS] + [starts[name] for name in _RISE_SLOTS],
+                      dtype=np.int64)
         self._tick = tick
-        self._views = (tick.y, tick.y_meas.reshape(1, -1), tick.y_ref, tick.e, tick.u_cmd, tick.u_applied,
-                       tick.saturated)
+        self._reference = np.zeros((BLOCK_TICKS, 2, rise.m))  # per tick u_m and du_m/dt at t_{k+1}
+        draws, _, power_sum, inv_snr = loop.noise.arrays_at(0)
+        self._control = (tick.data, tick.y_meas.reshape(1, -1), tick.saturated, draws, power_sum, inv_snr,
+                         self._reference, consts, layout, np.array([self.plant.u_min, self.plant.u_max]), at)
+        """The arguments of `_control` that stay one and the same array through the flight."""
         self._plant_block = tick.data[PLANT_FIELDS].reshape(1, -1)
-        self._u_next = np.zeros((BLOCK_TICKS, rise.m))
-        self._u_rate_next = np.zeros((BLOCK_TICKS, rise.m))
         self._calm_until = loop.gust.first_tick(loop.ratio)
 
     @staticmethod
@@ -106,28 +106,27 @@ class FusedFlight:
         loop, rise, plant, tick = self.loop, self.rise, self.plant, self._tick
         state = loop.state
         rise_state = state.rise
-        u_m, u_m_rate = rise.reference.u_m, rise.reference.u_m_rate
-        for i, j in enumerate(range(rise_state.k, rise_state.k + end - k)):
-            t = (j + 1) * rise.dt_s
-            self._u_next[i] = u_m(t)
-            self._u_rate_next[i] = u_m_rate(t)
-        draws, draws_start, power_sum, inv_snr = loop.noise.arrays_at(k)
+        u_m, u_m_rate, dt_s, reference = rise.reference.u_m, rise.reference.u_m_rate, rise.dt_s, self._reference
+        for i, j in enumerate(range(rise_state.k + 1, rise_state.k + 1 + end - k)):
+            t = j * dt_s
+            reference[i, 0] = u_m(t)
+            reference[i, 1] = u_m_rate(t)
+        _, draws_start, _, _ = loop.noise.arrays_at(k)  # draws the next block of normals, in place, when due
         loop.show_gust(tick)  # the gust changes only in the plant's steps
         rows, saturated_rows, row0 = self.recorder.arrays()
-        control = (*self._views, rows, saturated_rows, row0, draws, draws_start, power_sum, inv_snr,
-                   rise_state.data, rise.gains_rows(rise_state), self._u_next, self._u_rate_next, self._consts,
-                   self._layout, self._slots, plant.u_min, plant.u_max, ALPHA_LIMIT_RAD, _TICK_AT)
+        control = (rows, saturated_rows, row0, draws_start, rise_state.data, rise.gains_rows(rise_state),
+                   *self._control)
         if self.blocks:
-            flown, suspect, data = _fly_block(k, end, loop.ratio, loop.control_dt_s, tick.data, self._plant_block,
+            flown, suspect, data = _fly_block(k, end, loop.ratio, loop.control_dt_s, self._plant_block,
                                               *plant.compiled_arguments(), *control)
         else:
-            tick.data[_TICK_AT[0]] = k * loop.control_dt_s
+            tick.data[self._control[-1][0]] = k * loop.control_dt_s
             plant.sample(tick)
-            suspect, data = _control(k, 0, tick.data, *control)
+            suspect, data = _control(k, 0, *control)
             flown = 1
         self.recorder.wrote(flown)
-        airspeed = float(tick.y_meas[1]) + loop.controller.airspeed_datum_mps
-        loop.state = dataclasses.replace(state, rise=rise.state_after(rise_state, data, flown), airspeed_mps=airspeed)
+        loop.state = FlightState(rise.state_after(rise_state, data, flown), None, None,
+                                 float(tick.y_meas[1]) + loop.controller.airspeed_datum_mps)
         tick.k = k + flown - 1
         if self.blocks:
             block = rows[row0:row0 + flown]
@@ -141,23 +140,25 @@ class FusedFlight:
 
 
 @jit
-def _control(k, j, data, y, y_meas, y_ref, e, u_cmd, u_applied, saturated, rows, saturated_rows, row0, draws,
-             draws_start, power_sum, inv_snr, rise, gains, u_next, u_rate_next, rise_consts, layout, slots, u_min,
-             u_max, alpha_limit_rad, tick_at):
+def _control(k, j, rows, saturated_rows, row0, draws_start, rise, gains, data, y_meas, saturated, draws, power_sum,
+             inv_snr, reference, rise_consts, layout, limits, at):
     """The controller's part of tick k, the j-th of its block (`cosim.bridge.Loop._tick` after the plant's
-    sample, the plant's input left to the caller), into `data` (`Tick.data`, whose views the vector
-    arguments are) and the recorder's row `row0 + j`. Returns (the tick is suspect, the RISE state array
-    after it)."""
-    alpha_at, altitude_at, k_at, beta_at, phi_norm_at = tick_at[1], tick_at[2], tick_at[3], tick_at[4], tick_at[5]
-    y_m_at, u_at, gain_k_at, gain_beta_at, rise_phi_norm_at = slots[0], slots[1], slots[2], slots[3], slots[4]
-    m = y.shape[0]
-    reference = rise[0:1, y_m_at:y_m_at + m]
-    noise = _noise(k, reference, power_sum, inv_snr, draws[k - draws_start])
-    _measure(y, reference[0], noise[0], y_ref, y_meas[0], e)
-    rise = _rise_step(k, rise, gains, y_meas, u_next[j:j + 1], u_rate_next[j:j + 1], rise_consts, layout)
-    u = rise[0, u_at:u_at + m]
-    suspect = _command(u, u_min, u_max, y, data[alpha_at], data[altitude_at], alpha_limit_rad, u_cmd, u_applied,
-                       saturated)
+    sample, the plant's input left to the caller), into `data` (`Tick.data`; `y_meas` (1, m) and
+    `saturated` are the tick's) and the recorder's row `row0 + j`. `reference[j]`: u_m and du_m/dt at
+    t_{k+1}; `limits`: u_min, u_max; `at`: the starts of `_TICK_FIELDS` and `_RISE_SLOTS`. Returns (the tick
+    is suspect, the RISE state array after it)."""
+    m = y_meas.shape[1]
+    alpha_at, altitude_at, k_at, beta_at, phi_norm_at, y_at, y_ref_at, e_at, u_cmd_at, u_applied_at = (
+        at[1], at[2], at[3], at[4], at[5], at[6], at[7], at[8], at[9], at[10])
+    y_m_at, u_at, gain_k_at, gain_beta_at, rise_phi_norm_at = at[11], at[12], at[13], at[14], at[15]
+    y = data[y_at:y_at + m]
+    u_applied = data[u_applied_at:u_applied_at + m]
+    y_m = rise[0:1, y_m_at:y_m_at + m]
+    noise = _noise(k, y_m, power_sum, inv_snr, draws[k - draws_start])
+    _measure(y, y_m[0], noise[0], data[y_ref_at:y_ref_at + m], y_meas[0], data[e_at:e_at + m])
+    rise = _rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], rise_consts, layout)
+    suspect = _command(rise[0, u_at:u_at + m], limits[0], limits[1], y, data[alpha_at], data[altitude_at],
+                       ALPHA_LIMIT_RAD, data[u_cmd_at:u_cmd_at + m], u_applied, saturated)
     for i in range(m):
         data[k_at + i] = rise[0, gain_k_at + i]
         data[beta_at + i] = rise[0, gain_beta_at + i]
@@ -168,23 +169,21 @@ def _control(k, j, data, y, y_meas, y_ref, e, u_cmd, u_applied, saturated, rows,
 
 
 @jit
-def _fly_block(k0, k1, ratio, control_dt_s, data, plant_block, x, u_plant, w_down, plant_consts, aux, y_slots,
-               columns, y, y_meas, y_ref, e, u_cmd, u_applied, saturated, rows, saturated_rows, row0, draws,
-               draws_start, power_sum, inv_snr, rise, gains, u_next, u_rate_next, rise_consts, layout, slots, u_min,
-               u_max, alpha_limit_rad, tick_at):
+def _fly_block(k0, k1, ratio, control_dt_s, plant_block, x, u_plant, w_down, plant_consts, aux, y_slots, columns,
+               rows, saturated_rows, row0, draws_start, rise, gains, data, *fixed):
     """Ticks k0 .. k1 - 1 of `cosim.bridge.Loop._tick` and `_step_plant` on the paper plant (module
     docstring): per tick the plant's telemetry into `plant_block` (lat/lon left to the caller), `_control`
-    (its arguments from `y` on), the input, the plant's steps. Returns (ticks flown, the last was suspect,
-    the RISE state array after them)."""
+    (its arguments from `rows` on), the input, the plant's steps. Returns (ticks flown, the last was
+    suspect, the RISE state array after them)."""
+    at = fixed[-1]
+    u_applied_at = at[10]
     for k in range(k0, k1):
         j = k - k0
-        data[tick_at[0]] = k * control_dt_s
+        data[at[0]] = k * control_dt_s
         paper._telemetry(x, plant_consts, aux, plant_block, columns)
-        suspect, rise = _control(k, j, data, y, y_meas, y_ref, e, u_cmd, u_applied, saturated, rows,
-                                 saturated_rows, row0, draws, draws_start, power_sum, inv_snr, rise, gains, u_next,
-                                 u_rate_next, rise_consts, layout, slots, u_min, u_max, alpha_limit_rad, tick_at)
-        for i in range(y.shape[0]):
-            u_plant[0, i] = u_applied[i]
+        suspect, rise = _control(k, j, rows, saturated_rows, row0, draws_start, rise, gains, data, *fixed)
+        for i in range(u_plant.shape[1]):
+            u_plant[0, i] = data[u_applied_at + i]
         if suspect:
             return j + 1, True, rise
         for _ in range(ratio):
