@@ -264,7 +264,7 @@ class _JSBSimFleet:
         commands = self._controls_norm(self._trim_u_si + paper_to_si(u_applied)).tolist()
         ratio, raw, sent, steps, gust_from = self.ratio, self._raw, self._wind_sent, self._steps, self._gust_from
         for i in flying:
-            fdm, (w0, w1, w2, w3), run, readers = self._flight[i]
+            fdm, (w0, w1, w2, w3), run, (r0, r1, r2, r3, r4, r5) = self._flight[i]
             c0, c1, c2, c3 = commands[i]
             w0(c0)
             w1(c1)
@@ -282,7 +282,7 @@ class _JSBSimFleet:
                 for _ in steps:
                     if not run():
                         raise SimulationError("JSBSim stopped")
-            raw[6 * i:6 * i + 6] = [read() for read in readers]
+            raw[6 * i:6 * i + 6] = r0(), r1(), r2(), r3(), r4(), r5()  # the flight state's six, in order
         self._split()
 
     def telemetry(self, out: np.ndarray, rows: Sequence[int]) -> None:
