@@ -107,10 +107,9 @@ class FusedFlight:
         state = loop.state
         rise_state = state.rise
         u_m, u_m_rate, dt_s, reference = rise.reference.u_m, rise.reference.u_m_rate, rise.dt_s, self._reference
-        for i, j in enumerate(range(rise_state.k + 1, rise_state.k + 1 + end - k)):
-            t = j * dt_s
-            reference[i, 0] = u_m(t)
-            reference[i, 1] = u_m_rate(t)
+        for i in range(end - k):
+            t = (rise_state.k + 1 + i) * dt_s
+            reference[i] = u_m(t), u_m_rate(t)
         _, draws_start, _, _ = loop.noise.arrays_at(k)  # draws the next block of normals, in place, when due
         loop.show_gust(tick)  # the gust changes only in the plant's steps
         rows, saturated_rows, row0 = self.recorder.arrays()

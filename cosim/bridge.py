@@ -195,8 +195,10 @@ class Loop:
             np.multiply(self.gust.unit_ned, speed, out=tick.gust_ned_mps)
 
     def _step_plant(self, k: int, airspeed_mps: float) -> None:
-        step = self.plant.step
-        if self.gust.gust is None:
+        step, gust = self.plant.step, self.gust
+        # calm steps: no gust, or after the first tick (which sends the calm) before the gust or after it
+        # (its last steps sent the calm): the tracker's wind would be the calm already sent
+        if gust.gust is None or (k > 0 and (k < gust.first_tick(self.ratio) or gust.finished)):
             for _ in range(self.ratio):
                 step()
             return
