@@ -2,9 +2,12 @@
 
 The flight is flown twice: once as it is, for the total, and once with each component of its
 `cosim.bridge.Loop` wrapped in place by a timer of the process's CPU time (steadier than the wall clock on a
-shared machine; the loop is single-threaded), the timer's own cost per call subtracted. "bridge glue" is the
+shared machine; the loop is single-threaded), the timer's own cost per call subtracted. With only the recorder
+watching the paper's law, the loop fuses its ticks (`cosim.blocks`), so the compiled calls that stand in for
+several components are timed as components of their own. "bridge glue" is the
 total of the plain flight minus the components: the loop's own Python and numpy work. Case b1
-(JSBSim) and c (paper plant), 20 s, the default rates, the gust of `cosim fly --gust`, the recorder only.
+(JSBSim) and c (paper plant), 20 s, the settings of `scripts/bench.py` (the paper's manoeuvre, the default
+rates, the gust of `cosim fly --gust`), the recorder only.
 """
 
 from __future__ import annotations
@@ -12,8 +15,8 @@ from __future__ import annotations
 import time
 from collections import defaultdict
 
-from cosim.config import FlightConfig
-from cosim.environment.gust import CosineGust
+from bench import _config  # the settings of case b1 (and c)
+from cosim import blocks
 from cosim.flight import build_loop, fly
 
 PROFILE_S = 20.0
@@ -25,7 +28,11 @@ COMPONENTS = (
     ("noise.sample", "sensor noise"),
     ("plant.set_input", "set input"),
     ("controller.telemetry", "controller telemetry (K, beta, phi)"),
+    ("blocks._control", "fused controller part (one call)"),
+    ("blocks._fly_block", "fused blocks of ticks (one call)"),
 )
+"""The loop's components, and the compiled calls that stand in for several of them when the ticks are fused
+(`cosim.blocks`: the controller's part of a JSBSim tick, the paper plant's whole blocks)."""
 
 
 def _timed(f, label: str, totals: dict, counts: dict):
@@ -63,7 +70,7 @@ def _wrapper_cost_s() -> float:
 
 def _fly(plant: str, wrap: bool) -> tuple[float, int, dict, dict]:
     """CPU seconds and ticks of a `PROFILE_S` flight, and the wrapped components' seconds and calls."""
-    config = FlightConfig(plant=plant, duration_s=PROFILE_S, gust=CosineGust(), speed=0.0)
+    config = _config(plant, PROFILE_S)
     loop, recorder = build_loop(config, [])
     totals, counts = defaultdict(float), defaultdict(int)
     if wrap:
@@ -75,14 +82,22 @@ def _fly(plant: str, wrap: bool) -> tuple[float, int, dict, dict]:
         plant_obj.set_input = _timed(plant_obj.set_input, "plant.set_input", totals, counts)
         loop.noise.sample = _timed(loop.noise.sample, "noise.sample", totals, counts)
         recorder.on_tick = _timed(recorder.on_tick, "recorder.on_tick", totals, counts)
+        fused = {name: getattr(blocks, name) for name in ("_control", "_fly_block")}
+        for name, f in fused.items():
+            setattr(blocks, name, _timed(f, f"blocks.{name}", totals, counts))
     t0 = time.process_time()
-    outcome = loop.run()
+    try:
+        outcome = loop.run()
+    finally:
+        if wrap:
+            for name, f in fused.items():
+                setattr(blocks, name, f)
     return time.process_time() - t0, outcome.ticks_done, totals, counts
 
 
 def profile(plant: str) -> dict[str, float]:
     """us per tick per component of a `PROFILE_S` flight on `plant`, the glue and the total."""
-    fly(FlightConfig(plant=plant, duration_s=1e-3, gust=CosineGust()))  # compile or load the kernels first
+    fly(_config(plant, 1e-3))  # compile or load the kernels first
     total_s, ticks, _, _ = _fly(plant, wrap=False)
     _, wrapped_ticks, totals, counts = _fly(plant, wrap=True)
     overhead = _wrapper_cost_s()
