@@ -34,23 +34,35 @@ Usage: python scripts/bench.py [--json PATH] [--reps N] [--other-reps N]
 Profile of case b1 (controller 1 kHz, JSBSim 2 kHz, 20 s; `--profile`, `scripts/bench_profile.py`): each
 component timed in place (CPU time, the timers' own cost subtracted), the glue the rest of the plain flight's
 tick; us per controller tick (share of the tick). "Before" is the loop with the numpy controller (timed by
-wall-clock wrappers then), "after" this one, both on the 2-core reference machine:
+wall-clock wrappers then), "round 1" the loop with the compiled controller, "now" the fused tick
+(`cosim.blocks`: with only the recorder watching, the controller's part of the tick is one compiled call),
+all on the 2-core reference machine:
 
-    component                          before          after
-    controller step (RISE + regressor) 32.7 (43 %)      5.4 (19 %)   one compiled call; ~3 us of it is Python around it
-    JSBSim steps (2 per tick)          11.3 (15 %)      8.6 (30 %)   the floor: 2 x 4 us, plus the gust wind
-    plant sample (23 properties)        6.9 (9 %)       3.7 (13 %)   bound getters, one block write into the Tick
-    set input                           3.1 (4 %)       1.9 (7 %)    (before: with set wind and the gust)
-    sensor noise                        3.1 (4 %)       1.4 (5 %)    one compiled call
-    recorder (17 channels)              4.2 (5 %)       0.4 (1 %)    one row copy of Tick.data
-    controller telemetry                 -              0.8 (3 %)    (before: in the glue)
-    bridge glue (the rest)             11.9 (15 %)      6.7 (23 %)   measurement and clip in two compiled calls,
-      divergence check, outputs         1.7 (2 %)        -            the divergence reason only when screened
-    total                              76.9            28.9
+    component                          before          round 1         now
+    controller step (RISE + regressor) 32.7 (43 %)      5.4 (19 %)    } 3.7 (13 %)   one compiled call: noise,
+    sensor noise                        3.1 (4 %)       1.4 (5 %)     }              measurement, RISE, clip and
+    recorder (17 channels)              4.2 (5 %)       0.4 (1 %)     }              screen, telemetry, the
+    controller telemetry                 -              0.8 (3 %)     }              recorder's row
+    JSBSim steps (2 per tick)          11.3 (15 %)      8.6 (30 %)      8.8 (32 %)   the floor: 2 x 4 us
+    plant sample (23 properties)        6.9 (9 %)       3.7 (13 %)      3.6 (13 %)   bound getters, one block write
+    set input                           3.1 (4 %)       1.9 (7 %)       1.8 (7 %)    (before: with the wind, gust)
+    bridge glue (the rest)             11.9 (15 %)      6.7 (23 %)      9.7 (35 %)   u_m(t_k+1) in Python (~2.9),
+      divergence check, outputs         1.7 (2 %)        -               -           the states (~2), the loop
+    total                              76.9            28.9            27.7
+
+(The glue now holds what the fused call's Python around it costs: the reference input u_m and du_m/dt at
+t_k+1, about 2.9 us, evaluated by the reference model's own functions; the new RISE and flight states, 2 us;
+the stepping around JSBSim's calls, 1.6 us.)
 
 Case c (paper plant): its two steps per tick went from 32.3 us (RK4 in numpy) to 2.0 us (one compiled ETDRK4
-call each); the tick is 19.7 us: controller 5.5, sample 1.8, noise 1.2, telemetry 0.9, set input 0.5,
-recorder 0.3, glue 7.5.
+call each); in round 1 the tick was 19.7 us: controller 5.5, sample 1.8, noise 1.2, telemetry 0.9, set input
+0.5, recorder 0.3, glue 7.5. Now, with only the recorder watching, whole blocks of up to 256 calm ticks are
+one compiled call (`cosim.blocks`) and the tick is 6.8 us of wall time (bench, 60 s): about 3 us the
+reference input evaluated in Python before each block, the rest the compiled block; the gust's 1.3 s fly
+tick by tick at round 1's cost. (`--profile` reports the process's CPU time, 13 us per tick for the 20 s
+paper flight: measured directly, a 20 s paper flight took 7.0 us of wall time and 10.3 us of CPU time per
+tick, so another thread of the process was busy beside the loop; the cause was not pinned down, and the
+wall time of bench is the figure to go by.)
 """
 
 from __future__ import annotations
