@@ -85,13 +85,23 @@ class FlightConfig:
     seed: int = 0
     speed: float = 0.0
     x0: tuple[float, ...] = (0.0,) * 8
-    """Initial state perturbation `[v, alpha, q, theta, beta, p, r, phi]` (paper plant only)."""
+    """Initial state perturbation from trim `[v, alpha, q, theta, beta, p, r, phi]` (on JSBSim: relative to the air)."""
     steady_window_s: float | None = None
     manoeuvre: ManoeuvreName | None = None
     excitation: bool | None = None
     loiter_radius_m: float = DEFAULT_LOITER_RADIUS_M
     anti_windup: bool | None = None
     airspeed_filter_rps: float | None = None
+    wind_ne_mps: tuple[float, float] = (0.0, 0.0)
+    """Steady horizontal wind, the direction the air moves `[north, east]`, m/s (JSBSim only)."""
+    mass_scale: float = 1.0
+    """Mass over the aircraft's nominal mass (JSBSim only)."""
+    inertia_scale: float = 1.0
+    """Principal moments of inertia about the CG over the nominal ones (JSBSim only)."""
+    cg_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """CG position from the nominal, body axes `[x forward, y right, z down]`, m (JSBSim only)."""
+    turbulence_seed: int | None = None
+    """Seed of the turbulence; None: `seed`, which seeds the sensor noise too."""
     ratio: int = field(init=False, repr=False, compare=False)
     """FDM steps per controller tick (derived)."""
 
@@ -109,8 +119,7 @@ class FlightConfig:
             raise SettingError("duration_s", f"({self.duration_s} s) is shorter than one controller tick")
         if not (math.isfinite(self.speed) and self.speed >= 0):
             raise SettingError("speed", f"must be 0 (as fast as possible) or a positive factor, got {self.speed}")
-        if not (isinstance(self.seed, (int, np.integer)) and 0 <= self.seed < 2**63):
-            raise SettingError("seed", f"must be a whole number in [0, 2^63), got {self.seed}")
+        _seed("seed", self.seed)
         if len(self.snr_db) != 4 or any(math.isnan(snr) for snr in self.snr_db):
             raise SettingError("snr_db", "needs 4 SNRs [q, v, p, r], each a number of dB or inf (no noise)")
         if len(self.x0) != 8 or not all(math.isfinite(v) for v in self.x0):
@@ -119,6 +128,7 @@ class FlightConfig:
             raise SettingError("steady_window_s", f"must lie in (0, duration], got {self.window_s} s")
         if self.gust is not None:
             self._check_gust(self.gust)
+        self._check_airframe()
         self._check_manoeuvre()
 
     def _check_manoeuvre(self) -> None:
@@ -152,6 +162,21 @@ class FlightConfig:
         _choice("gust.direction", gust.direction, tuple(DIRECTIONS_NED))
         if self.plant == "paper" and gust.direction not in ("down", "up"):
             raise SettingError("gust.direction", "must be down or up on the paper's plant (it has no other gust channel)")
+
+    def _check_airframe(self) -> None:
+        """The JSBSim-only dispersions: steady wind, mass, inertia, CG, and the turbulence seed."""
+        for setting, vector, size in (("wind_ne_mps", self.wind_ne_mps, 2), ("cg_offset_m", self.cg_offset_m, 3)):
+            if len(vector) != size or not all(math.isfinite(v) for v in vector):
+                raise SettingError(setting, f"needs {size} finite numbers, got {vector}")
+        _positive("mass_scale", self.mass_scale)
+        _positive("inertia_scale", self.inertia_scale)
+        if self.turbulence_seed is not None:
+            _seed("turbulence_seed", self.turbulence_seed)
+        if self.plant == "paper":
+            for setting, nominal in (("wind_ne_mps", (0.0, 0.0)), ("mass_scale", 1.0), ("inertia_scale", 1.0),
+                                     ("cg_offset_m", (0.0, 0.0, 0.0))):
+                if getattr(self, setting) != nominal:
+                    raise SettingError(setting, "needs the jsbsim plant (the paper's plant has fixed A and B)")
 
     @property
     def window_s(self) -> float:
@@ -211,3 +236,8 @@ def _choice(setting: str, value: str, allowed: tuple[str, ...]) -> None:
 def _positive(setting: str, value: float) -> None:
     if not (math.isfinite(value) and value > 0):
         raise SettingError(setting, f"must be a positive finite number, got {value}")
+
+
+def _seed(setting: str, value) -> None:
+    if not (isinstance(value, (int, np.integer)) and 0 <= value < 2**63):
+        raise SettingError(setting, f"must be a whole number in [0, 2^63), got {value}")

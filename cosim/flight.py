@@ -51,8 +51,11 @@ def build_plant(config: FlightConfig, model: LinearModel) -> Plant:
                           trim_alpha_rad=model.trim.alpha_rad, trim_theta_rad=model.trim.theta_rad)
     from cosim.plants.jsbsim_plant import JSBSimPlant
 
+    turbulence_seed = config.seed if config.turbulence_seed is None else config.turbulence_seed
     return JSBSimPlant(config.aircraft, config.fdm_rate_hz, paper_data.V0_MPS, paper_data.ALTITUDE_M,
-                       turbulence=config.turbulence, seed=config.seed)
+                       turbulence=config.turbulence, seed=turbulence_seed, x0=config.x0,
+                       wind_ne_mps=config.wind_ne_mps, mass_scale=config.mass_scale,
+                       inertia_scale=config.inertia_scale, cg_offset_m=config.cg_offset_m)
 
 
 def nominal_sign_matrix(model: LinearModel) -> np.ndarray:

@@ -126,3 +126,40 @@ def test_open_loop_elevator_pulse_follows_the_linear_model(trimmed):
     # 0.25 deg), so at 0.25 deg each longitudinal state stays within 5 % of its peak, plus a 1e-4 floor.
     assert np.all(err[lon] <= 0.05 * peak[lon] + 1e-4), (err, peak)
     assert np.all(np.abs(paper_state(fdm, trim)[4:]) < 1e-3)  # the lateral states stay at trim (no coupling)
+
+
+@pytest.mark.parametrize("mass_scale, inertia_scale", [(1.25, 1.0), (1.0, 1.4), (0.8, 0.7)])
+def test_mass_and_inertia_scale_through_the_ballast(mass_scale, inertia_scale):
+    fdm = JSBSimFDM("osprey")
+    jsb = fdm.jsbsim
+    names = ("inertia/mass-slugs", "inertia/ixx-slugs_ft2", "inertia/iyy-slugs_ft2", "inertia/izz-slugs_ft2")
+    before = np.array([jsb[name] for name in names])
+    fdm.set_mass_properties(mass_scale, inertia_scale)
+    fdm.trim()
+    after = np.array([jsb[name] for name in names])
+    # JSBSim sums the ballast's point-mass terms in double precision: the scales hold to 1e-12 relative
+    np.testing.assert_allclose(after / before, [mass_scale] + [inertia_scale] * 3, rtol=1e-12)
+    assert max(abs(jsb[f"inertia/cg-{axis}-in"]) for axis in "xyz") < 1e-12  # the pairs leave the CG put
+
+
+def test_cg_forward_needs_more_up_elevator_to_trim():
+    nominal = JSBSimFDM("osprey").trim()
+    fdm = JSBSimFDM("osprey")
+    fdm.set_cg_offset_m([0.02, 0.0, 0.0])
+    forward = fdm.trim()
+    # a CG 2 cm (5 % of the chord) forward adds a nose-down moment of m g 0.02 = 1.4 N m: the trimmed elevator
+    # goes trailing edge up (more negative); by Cm_de, about -0.8 per rad at the trim qbar, some 0.8 deg of it
+    assert forward.u_si[0] < nominal.u_si[0] - np.deg2rad(0.5)
+    assert fdm.jsbsim["metrics/aero-rp-x-in"] == pytest.approx(0.02 / 0.0254, rel=1e-12)  # aft, structural x
+
+
+def test_restart_sets_the_perturbed_state_in_a_steady_wind(trimmed):
+    fdm, trim = trimmed
+    x0 = np.array([0.5, 0.02, 0.05, 0.02, 0.02, 0.05, 0.05, 0.02])
+    fdm.restart(trim, x0, steady_wind_ne_mps=(-5.0, 3.0))
+    s = fdm.sample_si()
+    # the initial conditions are written in feet and read back: 1e-9 covers the unit round trips
+    np.testing.assert_allclose(paper_state(fdm, trim), x0, atol=1e-9)
+    np.testing.assert_allclose(wind_ned_mps(s), [-5.0, 3.0, 0.0], atol=1e-9)
+    air_ned = velocity_ned_mps(s) - wind_ned_mps(s)
+    assert np.linalg.norm(air_ned) == pytest.approx(25.5, abs=1e-9)  # the airspeed is relative to the air

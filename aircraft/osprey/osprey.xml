@@ -43,6 +43,26 @@
     <ixz unit="KG*M2"> 0.0 </ixz>
     <emptywt unit="KG"> 7.0 </emptywt>
     <location name="CG" unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location>
+    <!--
+      Ballast for mass and inertia dispersions (cosim.plants.fdm.JSBSimFDM.set_mass_properties): weightless
+      here, so the nominal aircraft is unchanged. Index 0 sits at the CG, 1-6 are pairs at +-0.5 m along the
+      structural x, y and z axes. The adapter writes inertia/pointmass-weight-lbs[i]; the weights are
+      bookkeeping, not parts, and may be negative (a lighter or less inert aircraft): only the totals act.
+    -->
+    <pointmass name="ballast-centre"> <weight unit="KG"> 0.0 </weight>
+      <location unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.0 </z> </location> </pointmass>
+    <pointmass name="ballast-x-fore"> <weight unit="KG"> 0.0 </weight>
+      <location unit="M"> <x> -0.5 </x> <y> 0.0 </y> <z> 0.0 </z> </location> </pointmass>
+    <pointmass name="ballast-x-aft"> <weight unit="KG"> 0.0 </weight>
+      <location unit="M"> <x> 0.5 </x> <y> 0.0 </y> <z> 0.0 </z> </location> </pointmass>
+    <pointmass name="ballast-y-left"> <weight unit="KG"> 0.0 </weight>
+      <location unit="M"> <x> 0.0 </x> <y> -0.5 </y> <z> 0.0 </z> </location> </pointmass>
+    <pointmass name="ballast-y-right"> <weight unit="KG"> 0.0 </weight>
+      <location unit="M"> <x> 0.0 </x> <y> 0.5 </y> <z> 0.0 </z> </location> </pointmass>
+    <pointmass name="ballast-z-down"> <weight unit="KG"> 0.0 </weight>
+      <location unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> -0.5 </z> </location> </pointmass>
+    <pointmass name="ballast-z-up"> <weight unit="KG"> 0.0 </weight>
+      <location unit="M"> <x> 0.0 </x> <y> 0.0 </y> <z> 0.5 </z> </location> </pointmass>
   </mass_balance>
 
   <!-- Three skid points so that a departure ends on the ground (at 0 m) instead of below it. -->

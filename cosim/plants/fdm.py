@@ -5,6 +5,14 @@ Everything it hands out is SI. Control vector slots (absolute, not perturbations
 (nose down), positive aileron rolls right, positive rudder yaws right.
 Paper state slots (perturbations from trim): `x = [v, alpha, q, theta, beta, p, r, phi]` in
 m/s, rad, rad/s, rad, rad, rad/s, rad/s, rad, where v is airspeed minus the trim airspeed.
+
+Dispersions go through JSBSim's own properties, set before the trim (mass, CG) or right after it (start state,
+steady wind):
+- mass and inertia: the aircraft's ballast point masses (`inertia/pointmass-weight-lbs[i]`, see the aircraft XML);
+- CG offset: the aerodynamic reference point (`metrics/aero-rp-*-in`) and every engine (`propulsion/engine[i]/
+  *-position`) move by minus the offset, which is the same as moving the CG by it with the inertia about the CG
+  unchanged (the ground contacts stay, they only act on the ground);
+- start state and steady horizontal wind: the initial conditions (`ic/*`) re-set from the trim, `run_ic`.
 """
 
 from __future__ import annotations
@@ -24,6 +32,8 @@ from cosim.errors import SettingError, SimulationError
 M_PER_FT = 0.3048
 N_PER_LBF = 4.4482216152605
 KG_PER_SLUG = 14.5939029372
+LBS_PER_SLUG = 32.174049  # JSBSim's slugtolb: weight (lbs) of one slug at its standard gravity
+IN_PER_M = 1.0 / 0.0254
 
 SURFACE_LIMIT_RAD = np.deg2rad(25.0)  # the FCS gain of every surface channel (aircraft XML)
 THRUST_MAX_N = 40.0                   # full-throttle thrust of the direct-thrust motor (aircraft XML)
@@ -58,6 +68,17 @@ _SAMPLED = (
     "atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps", "atmosphere/total-wind-down-fps",
     "propulsion/engine/thrust-lbs",
 )
+_BALLAST_AXES = ((1, 2), (3, 4), (5, 6))
+"""Ballast point-mass indices (aircraft XML): 0 at the CG, then one pair each along structural x, y, z."""
+_INERTIA = ("inertia/ixx-slugs_ft2", "inertia/iyy-slugs_ft2", "inertia/izz-slugs_ft2")
+
+
+def _ned_to_body(phi: float, theta: float, psi: float) -> np.ndarray:
+    """The rotation taking NED components to body components (3-2-1 Euler angles, rad)."""
+    cph, sph, cth, sth, cps, sps = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+    return np.array([[cth * cps, cth * sps, -sth],
+                     [sph * sth * cps - cph * sps, sph * sth * sps + cph * cps, sph * cth],
+                     [cph * sth * cps + sph * sps, cph * sth * sps - sph * cps, cph * cth]])
 
 
 _FLIGHT_STATE = ("velocities/q-rad_sec", "velocities/vt-fps", "velocities/p-rad_sec", "velocities/r-rad_sec",
@@ -147,11 +168,13 @@ class JSBSimFDM:
         self._read_sampled = [self._nodes[name].get_double_value for name in _SAMPLED]
         self._read_flight_state = [self._nodes[name].get_double_value for name in _FLIGHT_STATE]
         self._write_cmds = [self._nodes[name].set_double_value for name in _CONTROL_CMDS]
-        self._write_wind = [manager.get_node(f"atmosphere/wind-{axis}-fps", True).set_double_value
+        self._write_wind = [manager.get_node(f"atmosphere/gust-{axis}-fps", True).set_double_value
                             for axis in ("north", "east", "down")]
         self._run = self._fdm.run
         self._fdm.load_ic(RESET_NAME, True)
         self._fdm.run_ic()
+        self._base_weight_lbs = self._fdm["inertia/weight-lbs"]
+        self._base_inertia = np.array([self._fdm[name] for name in _INERTIA])
 
     @property
     def dt_s(self) -> float:
@@ -233,9 +256,69 @@ class JSBSimFDM:
             write(value)
 
     def set_wind_ned_mps(self, wind_ned_mps) -> None:
-        """Steady wind (north, east, down; a downdraft is +down), m/s, applied from the next step."""
+        """The wind the loop drives, the gust (north, east, down; a downdraft is +down), m/s, applied from the
+        next step. It goes to JSBSim's gust channel (`atmosphere/gust-*-fps`), which JSBSim adds to the steady
+        wind of the initial conditions (`restart`) and to the turbulence."""
         for write, value in zip(self._write_wind, np.asarray(wind_ned_mps, dtype=float).tolist()):
             write(value / M_PER_FT)
+
+    def set_mass_properties(self, mass_scale: float, inertia_scale: float) -> None:
+        """Scale the mass and the principal moments of inertia about the CG (call before `trim`).
+
+        The ballast pairs at +-d along structural x, y, z add 2 m d^2 to the two moments about the other axes, so
+        moments Delta = (inertia_scale - 1) I need pair terms a_x = (D_yy + D_zz - D_xx) / 2 (and cyclic); the
+        ballast at the CG takes the rest of the mass. The CG stays put (each pair is symmetric about it); the
+        products of inertia are not scaled (the stand-in's are zero).
+        """
+        fdm = self._fdm
+        delta = (inertia_scale - 1.0) * self._base_inertia  # slug ft^2 about x, y, z
+        pair_terms = 0.5 * (delta.sum() - 2.0 * delta)       # a_x, a_y, a_z
+        pair_lbs = 0.0
+        for (plus, minus), term, axis in zip(_BALLAST_AXES, pair_terms, "XYZ"):
+            arm_ft = abs(fdm[f"inertia/pointmass-location-{axis}-inches[{plus}]"]) / (IN_PER_M * M_PER_FT)
+            weight_lbs = term / (2.0 * arm_ft ** 2) * LBS_PER_SLUG
+            for index in (plus, minus):
+                fdm[f"inertia/pointmass-weight-lbs[{index}]"] = weight_lbs
+            pair_lbs += 2.0 * weight_lbs
+        fdm["inertia/pointmass-weight-lbs[0]"] = (mass_scale - 1.0) * self._base_weight_lbs - pair_lbs
+
+    def set_cg_offset_m(self, offset_body_m) -> None:
+        """Move the CG by `offset_body_m` (body x forward, y right, z down; m) relative to the airframe (call
+        before `trim`): the aero reference point and the engines move by minus it (structural frame: x aft,
+        y right, z up, inches)."""
+        dx, dy, dz = (float(v) * IN_PER_M for v in offset_body_m)
+        shift = {"x": dx, "y": -dy, "z": dz}  # minus the offset, in structural axes
+        fdm = self._fdm
+        for axis, inches in shift.items():
+            fdm[f"metrics/aero-rp-{axis}-in"] = fdm[f"metrics/aero-rp-{axis}-in"] + inches
+            for i in range(fdm.get_propulsion().get_num_engines()):
+                name = f"propulsion/engine[{i}]/{axis}-position"
+                fdm[name] = fdm[name] + inches
+
+    def restart(self, trim: TrimPoint, x0, steady_wind_ne_mps=(0.0, 0.0)) -> None:
+        """Re-start from `trim` perturbed by `x0 = [v, alpha, q, theta, beta, p, r, phi]` (air-relative; m/s,
+        rad, rad/s) in a steady horizontal wind (north, east; the air's motion, m/s), controls held.
+
+        In a uniform horizontal wind the trim relative to the air is the still-air one, so the body ground
+        velocity is the air-relative one plus the wind; heading, position and altitude stay the trim's.
+        """
+        fdm = self._fdm
+        v, alpha, q, theta, beta, p, r, phi = (float(value) for value in x0)
+        north, east = (float(value) for value in steady_wind_ne_mps)
+        fdm["ic/vw-mag-fps"] = np.hypot(north, east) / M_PER_FT
+        fdm["ic/vw-dir-deg"] = np.degrees(np.arctan2(east, north))  # JSBSim: the direction the air moves to
+        psi = fdm["attitude/psi-rad"]
+        theta_abs, alpha_abs, airspeed = trim.theta_rad + theta, trim.alpha_rad + alpha, trim.airspeed_mps + v
+        for name, value in (("ic/phi-rad", phi), ("ic/theta-rad", theta_abs), ("ic/psi-true-rad", psi)):
+            fdm[name] = value
+        air_body = airspeed * np.array([np.cos(alpha_abs) * np.cos(beta), np.sin(beta),
+                                        np.sin(alpha_abs) * np.cos(beta)])
+        ground_body = air_body + _ned_to_body(phi, theta_abs, psi) @ np.array([north, east, 0.0])
+        for name, value in zip(("ic/u-fps", "ic/v-fps", "ic/w-fps"), ground_body.tolist()):
+            fdm[name] = value / M_PER_FT
+        for name, value in (("ic/p-rad_sec", p), ("ic/q-rad_sec", q), ("ic/r-rad_sec", r)):
+            fdm[name] = value
+        fdm.run_ic()
 
     def set_turbulence(self, level: str | None, seed: int) -> None:
         """None (off) or 'light'/'moderate'/'severe' MIL-F-8785C turbulence; `seed` makes runs repeat."""
