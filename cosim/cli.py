@@ -21,6 +21,7 @@ COMMANDS = {
     "linearize": "Linearise the stand-in at trim and compare with the paper's Eq. (40).",
     "fly": "Fly the RISE-adaptive controller through the lockstep co-sim bridge.",
     "paper": "Reproduce the paper's Tables 1-3 on its own linear plant.",
+    "campaign": "Fly a Monte Carlo campaign of dispersed cases, on local cores or a Dask cluster.",
 }
 DEBUG_HELP = "on an internal error, print the traceback"
 

@@ -84,6 +84,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="MAVLink 2 signing: FILE holds the passphrase (as MAVProxy's 'signing setup')")
     p.add_argument("--json", type=Path, default=None, metavar="PATH", help="write the summary as JSON")
     p.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write PNGs of the traces")
+    p.add_argument("--from-case", nargs=2, default=None, metavar=("DIR", "ID"),
+                   help="refly flight ID (CASE:LABEL) of the campaign in DIR, bit for bit; its settings replace "
+                        "the flight flags above")
 
 
 def parse_snr(items: list[str]) -> tuple[float, ...]:
@@ -112,6 +115,8 @@ def parse_switch(flag: str, value: str | None) -> bool | None:
 
 
 def config_from_args(args) -> cfg.FlightConfig:
+    if args.from_case is not None:
+        return _case_config(args)
     gust = CosineGust(args.gust_magnitude_mps, args.gust_length_m, args.gust_start_s,
                       args.gust_direction) if args.gust else None
     base = cfg.FlightConfig()
@@ -124,6 +129,29 @@ def config_from_args(args) -> cfg.FlightConfig:
         excitation=parse_switch("--excitation", args.excitation), loiter_radius_m=args.loiter_radius_m,
         anti_windup=parse_switch("--anti-windup", args.anti_windup), airspeed_filter_rps=args.airspeed_filter_rps,
     )
+
+
+FLIGHT_FLAGS = ("plant", "aircraft", "duration_s", "control_rate_hz", "fdm_rate_hz", "controller", "self_tune",
+                "gust", "gust_magnitude_mps", "gust_length_m", "gust_start_s", "gust_direction", "turbulence",
+                "snr_db", "seed")
+
+
+def _case_config(args) -> cfg.FlightConfig:
+    """The campaign flight `--from-case DIR ID`; a flight flag beside it would be ignored, so it is refused.
+    `args.duration_s` is set to the case's (the pacing line tells it)."""
+    from cosim.campaign.refly import case_config
+    from cosim.cli import flag_of
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    default = vars(parser.parse_args([]))
+    for dest in FLIGHT_FLAGS:
+        if getattr(args, dest) != default[dest]:
+            raise UsageError(f"--from-case takes every flight setting from the case; drop {flag_of(parser, dest)}")
+    out_dir, flight_id = args.from_case
+    config = case_config(Path(out_dir), flight_id)
+    args.duration_s = config.duration_s
+    return config
 
 
 def rerun_target_of(args):
@@ -198,6 +226,10 @@ def run(args) -> int:
         summary["settings"] = settings_of(config)
         text = format_summary(summary)
         print(text)
+        if args.from_case is not None:
+            from cosim.campaign.refly import row_check
+
+            print(row_check(Path(args.from_case[0]), args.from_case[1], result))
         outputs = _write_outputs(args, config, result, summary, rerun_sink, text)
         if mavlink_url is not None:
             outputs.add("MAVLink telemetry", args.mavlink)

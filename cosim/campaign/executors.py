@@ -1,0 +1,211 @@
+"""Where a campaign's chunks run: a local process pool, a Dask `LocalCluster`, or a running Dask scheduler.
+
+To the runner each is a `concurrent.futures.Executor` (the Dask client's own `get_executor()`), wrapped in a
+`Pool` that also says which exceptions mean "the worker died while running this" (`lost`) and how many times
+the runner may retry such a chunk (`retries`, so that a chunk is tried at most 1 + 2 times in all).
+
+- `local` (the default): `LocalPool`, one worker process per slot, each fed by a thread of this process. A
+  worker that dies (killed, out of memory, a crash inside JSBSim) fails only the chunk it was flying, with
+  `WorkerLost`, and is restarted; the other workers go on. (A `ProcessPoolExecutor` cannot do this: one dead
+  worker breaks the whole pool, and every chunk in flight with it.)
+- `dask`: a `LocalCluster` of `workers` single-threaded worker processes on 127.0.0.1, no dashboard, started
+  with the scheduler settings a campaign needs: `allowed-failures = 0` (a chunk whose worker dies fails at once
+  with `KilledWorker`, and the runner's own retries apply) and `worker-saturation = 1.0` (a worker holds only
+  the chunk it flies, so a death implicates no queued chunk).
+- `dask=tcp://HOST:PORT`: a running scheduler (the user's cluster). It is reached within `CONNECT_TIMEOUT_S`
+  or the run stops before anything flies. Its own `allowed-failures` is read: Dask retries lost chunks that
+  many times itself, and the runner adds what is left of the budget of 2 (start the scheduler with
+  `DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=0` and `..._WORKER_SATURATION=1.0` for the exact budget).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import multiprocessing
+import queue
+import re
+import signal
+import socket
+import threading
+import traceback
+from dataclasses import dataclass
+from typing import Iterator
+
+from cosim.errors import UsageError
+
+MAX_RETRIES = 2
+CONNECT_TIMEOUT_S = 10.0
+_ADDRESS = re.compile(r"tcp://(?P<host>[A-Za-z0-9.\-]+|\[[0-9A-Fa-f:]+\]):(?P<port>\d{1,5})\Z")
+
+
+class WorkerLost(RuntimeError):
+    """The local worker process running a chunk died."""
+
+
+@dataclass(frozen=True)
+class Pool:
+    executor: cf.Executor
+    lost: tuple[type[BaseException], ...]
+    retries: int
+    description: str
+
+
+def _worker_main(conn) -> None:
+    """A local worker: run `(fn, args)` calls from `conn` until told to stop; Ctrl-C is the parent's business."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    while True:
+        call = conn.recv()
+        if call is None:
+            return
+        fn, args = call
+        try:
+            reply = (True, fn(*args))
+        except BaseException as exc:  # sent back to the caller's future, as a pool would
+            reply = (False, exc)
+        try:
+            conn.send(reply)
+        except Exception:  # the exception does not pickle: send its text
+            conn.send((False, RuntimeError("".join(traceback.format_exception(reply[1])))))
+
+
+class LocalPool(cf.Executor):
+    """`workers` local processes (spawned: no forked threads), each fed by one thread here."""
+
+    def __init__(self, workers: int):
+        self._context = multiprocessing.get_context("spawn")
+        self._calls: queue.SimpleQueue = queue.SimpleQueue()
+        self._lock = threading.Lock()
+        self._processes: set = set()
+        self._closed = False
+        self._threads = [threading.Thread(target=self._feed, daemon=True, name=f"cosim-worker-{i}")
+                         for i in range(workers)]
+        for thread in self._threads:
+            thread.start()
+
+    def submit(self, fn, /, *args, **kwargs):
+        if kwargs:
+            raise TypeError("LocalPool.submit takes positional arguments only")
+        if self._closed:
+            raise RuntimeError("cannot schedule new futures after shutdown")
+        future = cf.Future()
+        self._calls.put((future, fn, args))
+        return future
+
+    def _start(self):
+        parent, child = self._context.Pipe()
+        process = self._context.Process(target=_worker_main, args=(child,), daemon=True)
+        process.start()
+        child.close()
+        with self._lock:
+            self._processes.add(process)
+        return process, parent
+
+    def _feed(self) -> None:
+        process = conn = None
+        while True:
+            call = self._calls.get()
+            if call is None or self._closed:
+                break
+            future, fn, args = call
+            if not future.set_running_or_notify_cancel():
+                continue
+            if process is None:
+                process, conn = self._start()
+            try:
+                conn.send((fn, args))
+                ok, value = conn.recv()
+            except (EOFError, OSError):
+                process.join()
+                with self._lock:
+                    self._processes.discard(process)
+                future.set_exception(WorkerLost(f"worker process {process.pid} died (exit code {process.exitcode})"))
+                process = conn = None
+                continue
+            (future.set_result if ok else future.set_exception)(value)
+        if conn is not None:
+            with contextlib.suppress(OSError):
+                conn.send(None)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._closed = True
+        if cancel_futures:
+            with contextlib.suppress(queue.Empty):
+                while True:
+                    call = self._calls.get_nowait()
+                    if call is not None:
+                        call[0].cancel()
+        for _ in self._threads:
+            self._calls.put(None)
+        if wait:
+            for thread in self._threads:
+                thread.join()
+        with self._lock:
+            processes = list(self._processes)
+        for process in processes:
+            if not wait:
+                process.terminate()
+            process.join(timeout=5)
+
+
+def parse_executor(text: str) -> tuple[str, str | None]:
+    """`local` -> ('local', None); `dask` -> ('dask', None); `dask=tcp://HOST:PORT` -> ('dask', address)."""
+    kind, _, address = text.partition("=")
+    if kind == "local" and not address:
+        return "local", None
+    if kind == "dask":
+        if not address:
+            return "dask", None
+        if _ADDRESS.match(address) and 0 < int(_ADDRESS.match(address)["port"]) < 65536:
+            return "dask", address
+    raise UsageError(f"--executor takes local, dask or dask=tcp://HOST:PORT; got {text!r}")
+
+
+def check_reachable(address: str) -> None:
+    """A `UsageError` unless something accepts TCP connections at `address` within `CONNECT_TIMEOUT_S`."""
+    match = _ADDRESS.match(address)
+    host, port = match["host"].strip("[]"), int(match["port"])
+    try:
+        socket.create_connection((host, port), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as exc:
+        raise UsageError(f"--executor dask={address}: no Dask scheduler reachable within "
+                         f"{CONNECT_TIMEOUT_S:g} s ({exc.strerror or exc})")
+
+
+@contextlib.contextmanager
+def open_pool(kind: str, address: str | None, workers: int) -> Iterator[Pool]:
+    """The pool `kind` names, closed on exit (the local processes and a LocalCluster stopped)."""
+    if kind == "local":
+        pool = LocalPool(workers)
+        try:
+            yield Pool(pool, (WorkerLost,), MAX_RETRIES, f"local, {workers} worker process(es)")
+        finally:
+            pool.shutdown(wait=False, cancel_futures=True)
+        return
+    import dask
+    from distributed import Client, KilledWorker, LocalCluster
+
+    if address is None:
+        settings = {"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}
+        with dask.config.set(settings), \
+                LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                             dashboard_address=None, silence_logs="error") as cluster, \
+                Client(cluster) as client:
+            yield Pool(client.get_executor(pure=False), (KilledWorker,), MAX_RETRIES,
+                       f"Dask LocalCluster, {workers} worker(s) at {cluster.scheduler_address}")
+        return
+    check_reachable(address)
+    try:
+        client = Client(address, timeout=f"{CONNECT_TIMEOUT_S}s")
+    except (OSError, TimeoutError) as exc:
+        raise UsageError(f"--executor dask={address}: no Dask scheduler answered within {CONNECT_TIMEOUT_S:g} s ({exc})")
+    with client:
+        allowed = int(client.run_on_scheduler(_allowed_failures))
+        n_workers = len(client.scheduler_info()["workers"])
+        yield Pool(client.get_executor(pure=False), (KilledWorker,), max(0, MAX_RETRIES - allowed),
+                   f"Dask scheduler {address}, {n_workers} worker(s)"
+                   + (f"; it retries a lost chunk {allowed} time(s) itself" if allowed else ""))
+
+
+def _allowed_failures(dask_scheduler) -> int:
+    return dask_scheduler.allowed_failures

@@ -1,0 +1,275 @@
+"""The campaign file (TOML): what it may hold, checked in full before anything flies.
+
+Top-level keys (defaults in `TOP_DEFAULTS`): `name`, `plant`, `aircraft`, `manoeuvre`, `duration_s`,
+`control_rate_hz`, `fdm_rate_hz`, `steady_window_s`, `cases`, `seed` (the root of every case's seed),
+`chunk_size` (cases x controllers flown per work unit), `[[controllers]]`, `[dispersions]`.
+
+`[[controllers]]` (default: one, the paper's RISE-adaptive law with the gains of Eq. 44): `label` (letters,
+digits, `_ . + -`; unique), `law` (rise-adaptive | rise), `self_tune`, `gains` (`K`, `beta`, `Lambda`: a number
+or four; `Gamma`, `phi_bound`: numbers; unset ones are the paper's), `snr_db` (per channel q, v, p, r: the
+sensors this controller flies with, overriding the dispersion). Every case is flown once per controller,
+with the same draws and seeds.
+
+`[dispersions]`: the inputs of `INPUTS`, grouped (`[dispersions.gust]`, ...), each in a form of
+`cosim.campaign.dispersions`. An input left out keeps the flight's default: no gust (any `gust.*` input
+turns it on, the rest then default to the paper's gust at t = 10 s), no turbulence, 20 dB noise on v only,
+the trim state, no wind, the nominal airframe. `wind.from_deg` is where the wind blows from (0 = north,
+90 = east); `airframe.cg_*_m` is the CG offset in body axes (x forward, y right, z down).
+
+Errors are `CampaignError`s, one line naming the file and the key; an unknown key gets the closest known one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from controller import RiseGains
+from cosim import config as cfg
+from cosim.campaign.dispersions import Dispersion, Grid, Kind, parse
+from cosim.environment.gust import DIRECTIONS_NED
+from cosim.environment.turbulence import TURBULENCE_LEVELS
+from cosim.errors import SettingError, UsageError
+from cosim.slots import OUTPUT_SYMBOLS, STATE_NAMES
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - the fallback for Python 3.10
+    import tomli as tomllib
+
+MANOEUVRES = ("paper",)
+"""What the aircraft is asked to fly: today only the paper's reference manoeuvre (`cosim fly`'s)."""
+
+INPUTS: dict[str, Kind] = {
+    "gust.magnitude_mps": Kind("number"),
+    "gust.length_m": Kind("number"),
+    "gust.start_s": Kind("number"),
+    "gust.direction": Kind("name", tuple(DIRECTIONS_NED)),
+    "turbulence.level": Kind("name", ("none", *TURBULENCE_LEVELS)),
+    "turbulence.seed": Kind("seed"),
+    **{f"snr_db.{symbol}": Kind("snr") for symbol in OUTPUT_SYMBOLS},
+    **{f"x0.{symbol}": Kind("number") for symbol in STATE_NAMES},
+    "wind.speed_mps": Kind("number"),
+    "wind.from_deg": Kind("number"),
+    "airframe.mass_scale": Kind("number"),
+    "airframe.inertia_scale": Kind("number"),
+    "airframe.cg_x_m": Kind("number"),
+    "airframe.cg_y_m": Kind("number"),
+    "airframe.cg_z_m": Kind("number"),
+}
+"""Every dispersable input, in a fixed order: new inputs go at the end (the order numbers the per-input
+random streams, `cosim.campaign.cases`)."""
+
+TOP_DEFAULTS = {
+    "name": None, "plant": "jsbsim", "aircraft": "osprey", "manoeuvre": "paper", "duration_s": 30.0,
+    "control_rate_hz": cfg.DEFAULT_CONTROL_RATE_HZ, "fdm_rate_hz": cfg.DEFAULT_FDM_RATE_HZ,
+    "steady_window_s": None, "cases": None, "seed": 0, "chunk_size": 4, "controllers": None, "dispersions": {},
+}
+CONTROLLER_KEYS = ("label", "law", "self_tune", "gains", "snr_db")
+GAIN_KEYS = ("K", "beta", "Lambda", "Gamma", "phi_bound")
+_LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*\Z")
+
+SETTING_KEYS = {
+    "gust.magnitude_mps": "dispersions.gust.magnitude_mps", "gust.length_m": "dispersions.gust.length_m",
+    "gust.start_s": "dispersions.gust.start_s", "gust.direction": "dispersions.gust.direction",
+    "turbulence": "dispersions.turbulence.level", "turbulence_seed": "dispersions.turbulence.seed",
+    "snr_db": "dispersions.snr_db", "x0": "dispersions.x0", "wind_ne_mps": "dispersions.wind",
+    "mass_scale": "dispersions.airframe.mass_scale", "inertia_scale": "dispersions.airframe.inertia_scale",
+    "cg_offset_m": "dispersions.airframe",
+}
+"""`FlightConfig` settings -> the campaign key a bad value came from (top-level settings keep their names)."""
+
+
+class CampaignError(UsageError):
+    """A bad campaign file: `FILE: KEY problem`."""
+
+    def __init__(self, path: Path | str, key: str, problem: str):
+        super().__init__(f"{path}: {key} {problem}")
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One controller every case is flown with: `law` is a `FlightConfig.controller`, `snr_overrides` maps
+    channel symbols (q, v, p, r) to the SNR (dB) its sensors have whatever the dispersion says."""
+
+    label: str
+    law: str
+    gains: RiseGains
+    snr_overrides: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A checked campaign. `dispersions` follows the order of `INPUTS`; `source` is the file, `text` its
+    contents and `overrides` the top-level keys replaced after reading it (all three rebuild it)."""
+
+    name: str
+    source: Path
+    text: str
+    overrides: dict
+    plant: str
+    aircraft: str
+    manoeuvre: str
+    duration_s: float
+    control_rate_hz: float
+    fdm_rate_hz: float
+    steady_window_s: float | None
+    cases: int
+    seed: int
+    chunk_size: int
+    controllers: tuple[ControllerSpec, ...]
+    dispersions: dict[str, Dispersion]
+
+    @property
+    def grid_size(self) -> int:
+        size = 1
+        for d in self.dispersions.values():
+            if isinstance(d, Grid):
+                size *= len(d.values)
+        return size
+
+    @property
+    def n_flights(self) -> int:
+        return self.cases * len(self.controllers)
+
+
+def load(path: Path, overrides: dict | None = None) -> Campaign:
+    """Read and check the campaign file at `path`, with top-level `overrides` (e.g. `{"cases": 5}`)."""
+    try:
+        text = Path(path).read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CampaignError(path, "file", f"cannot be read: {exc}")
+    return from_text(text, Path(path), overrides or {})
+
+
+def from_text(text: str, source: Path, overrides: dict) -> Campaign:
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CampaignError(source, "TOML", f"does not parse: {exc}")
+    raw.update(overrides)
+    try:
+        return _campaign(raw, source, text, dict(overrides))
+    except SettingError as exc:
+        raise CampaignError(source, exc.setting, exc.problem)
+
+
+def _unknown(key: str, known) -> SettingError:
+    name = key.rpartition(".")[2]
+    hint = difflib.get_close_matches(name, list(known), n=1)
+    return SettingError(key, "is not a known key" + (f" (did you mean {hint[0]!r}?)" if hint else
+                                                     f"; known: {', '.join(known)}"))
+
+
+def _campaign(raw: dict, source: Path, text: str, overrides: dict) -> Campaign:
+    for key in raw:
+        if key not in TOP_DEFAULTS:
+            raise _unknown(key, TOP_DEFAULTS)
+    top = {**TOP_DEFAULTS, **raw}
+    for key, allowed in (("plant", cfg.PLANTS), ("manoeuvre", MANOEUVRES)):
+        Kind("name", allowed).check(key, top[key])
+    for key in ("duration_s", "control_rate_hz", "fdm_rate_hz"):
+        top[key] = Kind("number").check(key, top[key])
+    if top["steady_window_s"] is not None:
+        top["steady_window_s"] = Kind("number").check("steady_window_s", top["steady_window_s"])
+    if not isinstance(top["aircraft"], str):
+        raise SettingError("aircraft", f"must be a name, got {top['aircraft']!r}")
+    top["seed"] = _whole("seed", top["seed"], 0, 2**63 - 1)
+    top["chunk_size"] = _whole("chunk_size", top["chunk_size"], 1, 10_000)
+    dispersions = _dispersions(top["dispersions"])
+    controllers = _controllers(top["controllers"])
+    grid = math.prod(len(d.values) for d in dispersions.values() if isinstance(d, Grid))
+    cases = grid if top["cases"] is None else _whole("cases", top["cases"], 1, 10_000_000)
+    if cases % grid:
+        raise SettingError("cases", f"({cases}) must be a multiple of the grid's {grid} points")
+    name = top["name"] if top["name"] is not None else source.stem
+    if not isinstance(name, str) or not name:
+        raise SettingError("name", f"must be a non-empty string, got {name!r}")
+    return Campaign(name=name, source=source, text=text, overrides=overrides, plant=top["plant"],
+                    aircraft=top["aircraft"], manoeuvre=top["manoeuvre"], duration_s=top["duration_s"],
+                    control_rate_hz=top["control_rate_hz"], fdm_rate_hz=top["fdm_rate_hz"],
+                    steady_window_s=top["steady_window_s"], cases=cases, seed=top["seed"],
+                    chunk_size=top["chunk_size"], controllers=controllers, dispersions=dispersions)
+
+
+def _whole(key: str, value, low: int, high: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise SettingError(key, f"must be a whole number in [{low}, {high}], got {value!r}")
+    return value
+
+
+def _dispersions(raw) -> dict[str, Dispersion]:
+    if not isinstance(raw, dict):
+        raise SettingError("dispersions", "must be a table of input groups ([dispersions.gust], ...)")
+    groups = {key.partition(".")[0] for key in INPUTS}
+    found = {}
+    for group, table in raw.items():
+        if group not in groups:
+            raise _unknown(f"dispersions.{group}", sorted(groups))
+        if not isinstance(table, dict):
+            raise SettingError(f"dispersions.{group}", "must be a table of inputs")
+        names = [key.partition(".")[2] for key in INPUTS if key.startswith(group + ".")]
+        for name, spec in table.items():
+            if name not in names:
+                raise _unknown(f"dispersions.{group}.{name}", names)
+            key = f"{group}.{name}"
+            found[key] = parse(f"dispersions.{key}", spec, INPUTS[key])
+    return {key: found[key] for key in INPUTS if key in found}
+
+
+def _controllers(raw) -> tuple[ControllerSpec, ...]:
+    if raw is None:
+        return (ControllerSpec("rise-adaptive", "rise-adaptive", RiseGains.paper()),)
+    if not isinstance(raw, list) or not raw or not all(isinstance(entry, dict) for entry in raw):
+        raise SettingError("controllers", "must be one or more [[controllers]] tables")
+    specs = []
+    for i, entry in enumerate(raw):
+        where = f"controllers[{i}]"
+        for key in entry:
+            if key not in CONTROLLER_KEYS:
+                raise _unknown(f"{where}.{key}", CONTROLLER_KEYS)
+        law = entry.get("law", "rise-adaptive")
+        Kind("name", cfg.CONTROLLERS).check(f"{where}.law", law)
+        label = entry.get("label", law)
+        if not isinstance(label, str) or not _LABEL.match(label):
+            raise SettingError(f"{where}.label", f"must be letters, digits and _ . + - (no spaces); got {label!r}")
+        if label in (spec.label for spec in specs):
+            raise SettingError(f"{where}.label", f"{label!r} is used twice")
+        specs.append(ControllerSpec(label, law, _gains(where, entry), _snr_overrides(where, entry.get("snr_db", {}))))
+    return tuple(specs)
+
+
+def _gains(where: str, entry: dict) -> RiseGains:
+    table = entry.get("gains", {})
+    if not isinstance(table, dict):
+        raise SettingError(f"{where}.gains", "must be a table (K, beta, Lambda, Gamma, phi_bound)")
+    changes = {}
+    for key, value in table.items():
+        if key not in GAIN_KEYS:
+            raise _unknown(f"{where}.gains.{key}", GAIN_KEYS)
+        if key in ("K", "beta", "Lambda"):
+            value = [value] * len(OUTPUT_SYMBOLS) if not isinstance(value, list) else value
+            changes[key] = tuple(Kind("number").check(f"{where}.gains.{key}", v) for v in value)
+        else:
+            changes[key] = Kind("number").check(f"{where}.gains.{key}", value)
+    self_tune = entry.get("self_tune", False)
+    if not isinstance(self_tune, bool):
+        raise SettingError(f"{where}.self_tune", f"must be true or false, got {self_tune!r}")
+    try:
+        return dataclasses.replace(RiseGains.paper(), self_tune=self_tune, **changes)
+    except ValueError as exc:
+        raise SettingError(f"{where}.gains", str(exc))
+
+
+def _snr_overrides(where: str, table) -> dict[str, float]:
+    if not isinstance(table, dict):
+        raise SettingError(f"{where}.snr_db", "must be a table of channels (q, v, p, r)")
+    for channel in table:
+        if channel not in OUTPUT_SYMBOLS:
+            raise _unknown(f"{where}.snr_db.{channel}", OUTPUT_SYMBOLS)
+    return {channel: Kind("snr").check(f"{where}.snr_db.{channel}", value) for channel, value in table.items()}
