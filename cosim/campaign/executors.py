@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import logging
 import multiprocessing
 import queue
 import re
@@ -189,7 +190,7 @@ def open_pool(kind: str, address: str | None, workers: int) -> Iterator[Pool]:
         settings = {"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}
         with dask.config.set(settings), \
                 LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                             dashboard_address=None, silence_logs="error") as cluster, \
+                             dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
                 Client(cluster) as client:
             yield Pool(client.get_executor(pure=False), (KilledWorker,), MAX_RETRIES,
                        f"Dask LocalCluster, {workers} worker(s) at {cluster.scheduler_address}")

@@ -47,6 +47,7 @@ def row_check(out_dir: Path, flight_id: str, summary: dict, recording) -> str:
 
 
 def _same(a, b) -> bool:
+    """Equal, a NaN (a diverged flight's non-finite error) counting as equal to a NaN."""
     if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
         return True
     return a == b

@@ -5,9 +5,9 @@ flies them one at a time; the batched fleet loop slots in here without changing 
 
 A row (`row_of`) holds `status` (completed | diverged | error), `reason` (why it diverged or failed, else
 ''), and the metrics of `cosim.analysis.metrics.summarize` flattened to `group.name` columns
-(`rms_error.velocity`, `saturation_pct.rudder_deg`, ...; NaN where a metric has no value, e.g. a
-settling time when |e| never settled; a metric that is None as a whole, such as the gust metrics of a
-flight without a gust, gives no columns, and the assembled table holds nulls there), plus `mse` (the mean of e^2 over every output and tick: Table 3)
+(`rms_error.velocity`, `saturation_pct.rudder_deg`, ...; None, a null in the tables, where a metric has no
+value, e.g. a settling time when |e| never settled; a metric that is None as a whole, such as the gust
+metrics of a flight without a gust, gives no columns, and the assembled table holds nulls there), plus `mse` (the mean of e^2 over every output and tick: Table 3)
 and `wall_s`. Any new per-output or per-input metric of `summarize` becomes a column by itself. A flight
 that raises is an `error` row with the exception as its reason. A flight stopped by Ctrl-C is never a
 row: the chunk raises, so it is not written and a resume flies it again.
@@ -15,7 +15,6 @@ row: the chunk raises, so it is not written and a resume flies it again.
 
 from __future__ import annotations
 
-import math
 import traceback
 from dataclasses import dataclass
 from typing import Sequence
@@ -43,7 +42,7 @@ def row_of(summary: dict, mse: float) -> dict:
         if key in NOT_METRICS:
             continue
         if isinstance(value, dict):
-            row.update({f"{key}.{name}": math.nan if v is None else float(v) for name, v in value.items()})
+            row.update({f"{key}.{name}": None if v is None else float(v) for name, v in value.items()})
         elif isinstance(value, (int, float)):
             row[key] = float(value)
     return row

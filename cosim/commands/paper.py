@@ -19,12 +19,13 @@ from cosim.commands.outputs import Outputs, check_file, check_folder
 from cosim.errors import UsageError
 
 SEED_LIMIT = 2**63
-"""Seeds are whole numbers below this (numpy's and `FlightConfig`'s range); run i uses seed + i."""
+"""Seeds are whole numbers below this: the campaign's root seed (`numpy.random.SeedSequence`)."""
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--runs", type=int, default=5, help="Monte Carlo runs per table row (5, as the paper)")
-    p.add_argument("--seed", type=int, default=0, help="run i uses seed + i for its initial state and noise")
+    p.add_argument("--seed", type=int, default=0,
+                   help="the root seed: every run's initial state and noise seed come from it")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="processes (default: all cores)")
     p.add_argument("--control-rate-hz", type=float, default=cfg.DEFAULT_CONTROL_RATE_HZ)
     p.add_argument("--fdm-rate-hz", type=float, default=cfg.DEFAULT_FDM_RATE_HZ)
@@ -68,8 +69,8 @@ def check_arguments(args) -> None:
         raise UsageError(f"--runs must be at least 1, got {args.runs}")
     if args.workers < 1:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
-    if not 0 <= args.seed <= SEED_LIMIT - args.runs:
-        raise UsageError(f"--seed must be a whole number from 0 to 2^63 - runs, got {args.seed}")
+    if not 0 <= args.seed < SEED_LIMIT:
+        raise UsageError(f"--seed must be a whole number from 0 to 2^63 - 1, got {args.seed}")
     if args.json is not None:
         check_file(args.json, "--json")
     if args.plots is not None:
@@ -78,22 +79,22 @@ def check_arguments(args) -> None:
 
 def run(args) -> int:
     from cosim.commands.progress import progress_bar
-    from cosim.studies.paper_tables import job_count, run_study
+    from cosim.studies.paper_tables import run_study, study_campaign
 
     check_arguments(args)
-    base = cfg.FlightConfig(plant="paper", control_rate_hz=args.control_rate_hz, fdm_rate_hz=args.fdm_rate_hz)
-    total = job_count(args.runs)
+    cfg.rate_ratio(args.control_rate_hz, args.fdm_rate_hz)
+    campaign = study_campaign(args.runs, args.seed, args.control_rate_hz, args.fdm_rate_hz)
+    total = campaign.n_flights
     wall0 = time.perf_counter()
     with progress_bar(total, "run", "cosim paper", unit_scale=False) as bar:
-        study = run_study(base, args.runs, args.seed, args.workers, progress=bar.update)
+        study = run_study(campaign, args.workers, progress=bar.update)
     wall_s = time.perf_counter() - wall0
-    recording = study.pop("recording")
-    study["settings"] = _settings(base, args, wall_s)
+    study["settings"] = _settings(campaign, args, wall_s)
     print(format_tables(study))
     finished = sum(w is not None for w in study["run_wall_s"])
     print(f"\n{finished} of {total} runs in {wall_s:.1f} s on {args.workers} worker(s); controller at "
-          f"{base.control_rate_hz:g} Hz, plant step {1e3 / base.fdm_rate_hz:g} ms")
-    outputs = _write_outputs(args, base, study, recording)
+          f"{campaign.control_rate_hz:g} Hz, plant step {1e3 / campaign.fdm_rate_hz:g} ms")
+    outputs = _write_outputs(args, campaign, study)
     print("\n".join(outputs.lines()))
     if study["partial"]:
         print(f"cosim paper: interrupted (Ctrl-C) after {finished} of {total} runs; the tables are partial",
@@ -104,22 +105,24 @@ def run(args) -> int:
     return 1 if study["failed_runs"] or study["partial"] or outputs.failed else 0
 
 
-def _write_outputs(args, base: cfg.FlightConfig, study: dict, recording) -> Outputs:
+def _write_outputs(args, campaign, study: dict) -> Outputs:
     from cosim.jsonio import write_json
+    from cosim.studies.paper_tables import first_run
 
     outputs = Outputs()
     if args.json is not None:
         outputs.write("tables (JSON)" + (", partial" if study["partial"] else ""), "--json", args.json,
                       lambda: write_json(args.json, study))
     if args.plots is not None:
-        if recording is None:
+        if study["run_wall_s"][0] is None:
             outputs.fail("--plots", args.plots, "no figures: run 0, which they show, did not finish")
         else:
             from cosim.analysis.plots import run_title, write_plots
-            from cosim.studies.paper_tables import DURATION_S, STEADY_WINDOW_S, run_config
+            from cosim.flight import fly
 
-            files = write_plots(recording, args.plots, title="run 0: " + run_title(run_config(base, 0, args.seed)),
-                                steady_window_s=(DURATION_S - STEADY_WINDOW_S, DURATION_S))
+            config = first_run(campaign)  # flown again, bit for bit, for its trace
+            files = write_plots(fly(config).recording, args.plots, title="run 0: " + run_title(config),
+                                steady_window_s=(config.duration_s - config.window_s, config.duration_s))
             if files.written:
                 outputs.add("figures", f"{args.plots}/ ({', '.join(p.name for p in files.written)})")
             for path, why in files.failed:
@@ -127,14 +130,15 @@ def _write_outputs(args, base: cfg.FlightConfig, study: dict, recording) -> Outp
     return outputs
 
 
-def _settings(base: cfg.FlightConfig, args, wall_s: float) -> dict:
-    from cosim.environment.gust import GUST_START_S
+def _settings(campaign, args, wall_s: float) -> dict:
     from cosim.slots import STATE_NAMES
-    from cosim.studies.paper_tables import DURATION_S, STEADY_WINDOW_S, X0_SPREAD
+    from cosim.studies.paper_tables import first_run
 
+    run0 = first_run(campaign)
     return {"runs": args.runs, "seed": args.seed, "workers": args.workers,
-            "control_rate_hz": base.control_rate_hz, "plant_step_s": base.fdm_dt_s,
-            "duration_s": DURATION_S, "steady_window_s": [DURATION_S - STEADY_WINDOW_S, DURATION_S],
-            "gust_start_s": GUST_START_S, "snr_db": list(base.snr_db),
-            "initial_spread_half_width": dict(zip(STATE_NAMES, X0_SPREAD.tolist())),
+            "control_rate_hz": campaign.control_rate_hz, "plant_step_s": 1.0 / campaign.fdm_rate_hz,
+            "duration_s": campaign.duration_s, "steady_window_s": [run0.duration_s - run0.window_s, run0.duration_s],
+            "gust_start_s": run0.gust.start_s, "snr_db": list(run0.snr_db),
+            "initial_spread_half_width": {name: campaign.dispersions[f"x0.{name}"].high for name in STATE_NAMES},
+            "campaign": str(campaign.source),
             "integrator": "exact linear part, ETDRK4 for f, zero-order-hold input", "wall_s": wall_s}
