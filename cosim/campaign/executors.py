@@ -103,7 +103,7 @@ class LocalPool(cf.Executor):
         return process, parent
 
     def _feed(self) -> None:
-        process = conn = None
+        process, conn = self._start()  # at once, as a cluster's workers are: the first chunk waits for no spawn
         while True:
             call = self._calls.get()
             if call is None or self._closed:
@@ -200,6 +200,10 @@ def open_pool(kind: str, address: str | None, workers: int) -> Iterator[Pool]:
         client = Client(address, timeout=f"{CONNECT_TIMEOUT_S}s")
     except (OSError, TimeoutError) as exc:
         raise UsageError(f"--executor dask={address}: no Dask scheduler answered within {CONNECT_TIMEOUT_S:g} s ({exc})")
+    for name in ("distributed", "distributed.client"):
+        # a lost scheduler is the runner's to report, in one line; the client goes on trying to reconnect (and
+        # logging it) after the runner has stopped, so the levels stay down for the rest of the process
+        logging.getLogger(name).setLevel(logging.CRITICAL)
     with client:
         allowed = int(client.run_on_scheduler(_allowed_failures))
         n_workers = len(client.scheduler_info()["workers"])

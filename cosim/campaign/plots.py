@@ -4,7 +4,8 @@
   each controller overlaid;
 - `failures.png`: failure against the two inputs that explain it most, each input scored by the information
   gain of failure over its values (up to `BINS` quantile bins for a number, its values for a name); for two
-  numbers the p = 0.5 line of a quadratic logistic fit is drawn: the failure boundary;
+  numbers with at least `MIN_CLASS` flights on each side, the p = 0.5 line of a quadratic logistic fit is
+  drawn: the failure boundary;
 - `controllers.png` (two controllers or more): their distributions side by side, one box per controller.
 """
 
@@ -15,6 +16,8 @@ from pathlib import Path
 import numpy as np
 
 BINS = 6
+MIN_CLASS = 10
+"""The boundary is fitted only when there are at least this many failed and as many completed flights."""
 L2 = 1e-2
 """Ridge weight of the logistic fit on standardised inputs: keeps it finite when the classes separate."""
 
@@ -82,16 +85,22 @@ def _logistic_boundary(ax, x: np.ndarray, y: np.ndarray, failed: np.ndarray) -> 
     ax.plot([], [], "k-", label="p(fail) = 0.5 (quadratic logistic fit)")
 
 
-def failure_scatter(columns: dict, x_key: str, y_key: str, path: Path, title: str) -> Path:
-    """Failed (red) and completed (grey) flights over the inputs `x_key`, `y_key`."""
+def failure_scatter(columns: dict, x_key: str, y_key: str, path: Path, title: str,
+                    group_key: str | None = None) -> Path:
+    """Failed (red crosses) and completed (dots: grey, or one colour per value of `group_key`) flights over the
+    inputs `x_key`, `y_key`."""
     plt = _plt()
     failed = columns["status"] != "completed"
     rng = np.random.default_rng(0)  # jitter of named inputs only
     (x, x_names), (y, y_names) = _axis(columns[x_key], rng), _axis(columns[y_key], rng)
     fig, ax = plt.subplots(figsize=(7, 5))
-    ax.scatter(x[~failed], y[~failed], s=14, c="0.6", label=f"completed ({int((~failed).sum())})")
-    ax.scatter(x[failed], y[failed], s=22, c="tab:red", marker="x", label=f"failed ({int(failed.sum())})")
-    if x_names is None and y_names is None and 0 < failed.sum() < failed.size:
+    groups = [(None, ~failed)] if group_key is None else [
+        (value, ~failed & (columns[group_key] == value)) for value in np.unique(columns[group_key].astype(str))]
+    for value, member in groups:
+        label = f"completed ({int(member.sum())})" if value is None else f"completed, {value} ({int(member.sum())})"
+        ax.scatter(x[member], y[member], s=12, c="0.6" if value is None else None, label=label)
+    ax.scatter(x[failed], y[failed], s=60, c="tab:red", marker="x", linewidths=2, label=f"failed ({int(failed.sum())})")
+    if x_names is None and y_names is None and min(failed.sum(), (~failed).sum()) >= MIN_CLASS:
         _logistic_boundary(ax, x, y, failed)
     for names, set_ticks in ((x_names, ax.set_xticks), (y_names, ax.set_yticks)):
         if names is not None:
