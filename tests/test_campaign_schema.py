@@ -143,3 +143,25 @@ def test_paper_campaign_has_every_table_row():
     noisy = cases.find(campaign, f"1:{paper_tables.TABLE12_LABEL}").config
     assert quiet.x0 == noisy.x0 and quiet.seed == noisy.seed  # the same case, paired across the rows
     assert noisy.snr_db[1] == 20.0 and quiet.snr_db[1] == math.inf and campaign.n_flights == 14
+
+
+def test_wilson_interval_matches_published_values():
+    from cosim.campaign.report import wilson_interval
+
+    # Newcombe (1998), Table I, z = 1.96: 1/29 -> 0.0061-0.1718, 81/263 -> 0.2553-0.3662; 0/10 in closed form:
+    # the upper end is z^2 / (n + z^2) = 0.2775
+    for (k, n), expected in {(0, 10): (0.0, 0.2775), (1, 29): (0.0061, 0.1718), (81, 263): (0.2553, 0.3662)}.items():
+        np.testing.assert_allclose(wilson_interval(k, n), expected, atol=1e-4)  # the table's 4 decimals
+
+
+def test_the_input_that_decides_failure_explains_it_most():
+    from cosim.campaign.plots import explaining_inputs
+
+    rng = np.random.default_rng(0)
+    magnitude, noise = rng.uniform(2, 15, 200), rng.uniform(0, 1, 200)
+    direction = rng.choice(["up", "down", "east"], 200)
+    failed = (magnitude > 12) & (direction == "east")
+    columns = {"gust.magnitude_mps": magnitude, "x0.q": noise, "gust.direction": direction.astype(object),
+               "fixed": np.full(200, 3.0)}
+    ranked = explaining_inputs(columns, list(columns), failed)
+    assert set(ranked[:2]) == {"gust.magnitude_mps", "gust.direction"} and "fixed" not in ranked

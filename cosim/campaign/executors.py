@@ -55,6 +55,7 @@ class Pool:
 def _worker_main(conn) -> None:
     """A local worker: run `(fn, args)` calls from `conn` until told to stop; Ctrl-C is the parent's business."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    conn.send("ready")
     while True:
         call = conn.recv()
         if call is None:
@@ -71,7 +72,8 @@ def _worker_main(conn) -> None:
 
 
 class LocalPool(cf.Executor):
-    """`workers` local processes (spawned: no forked threads), each fed by one thread here."""
+    """`workers` local processes (spawned: no forked threads), each fed by one thread here. The constructor
+    returns once every worker is up, as a cluster's workers are before the first chunk."""
 
     def __init__(self, workers: int):
         self._context = multiprocessing.get_context("spawn")
@@ -79,8 +81,9 @@ class LocalPool(cf.Executor):
         self._lock = threading.Lock()
         self._processes: set = set()
         self._closed = False
-        self._threads = [threading.Thread(target=self._feed, daemon=True, name=f"cosim-worker-{i}")
-                         for i in range(workers)]
+        started = [self._launch() for _ in range(workers)]
+        self._threads = [threading.Thread(target=self._feed, args=(self._ready(*pair),), daemon=True,
+                                          name=f"cosim-worker-{i}") for i, pair in enumerate(started)]
         for thread in self._threads:
             thread.start()
 
@@ -93,7 +96,7 @@ class LocalPool(cf.Executor):
         self._calls.put((future, fn, args))
         return future
 
-    def _start(self):
+    def _launch(self):
         parent, child = self._context.Pipe()
         process = self._context.Process(target=_worker_main, args=(child,), daemon=True)
         process.start()
@@ -102,8 +105,18 @@ class LocalPool(cf.Executor):
             self._processes.add(process)
         return process, parent
 
-    def _feed(self) -> None:
-        process, conn = self._start()  # at once, as a cluster's workers are: the first chunk waits for no spawn
+    @staticmethod
+    def _ready(process, conn):
+        """`(process, conn)` once the worker has said it is up."""
+        if conn.recv() != "ready":
+            raise RuntimeError(f"worker process {process.pid} did not start")
+        return process, conn
+
+    def _start(self):
+        return self._ready(*self._launch())
+
+    def _feed(self, started) -> None:
+        process, conn = started
         while True:
             call = self._calls.get()
             if call is None or self._closed:
@@ -188,10 +201,10 @@ def open_pool(kind: str, address: str | None, workers: int) -> Iterator[Pool]:
 
     if address is None:
         settings = {"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}
-        with dask.config.set(settings), \
-                LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                             dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
-                Client(cluster) as client:
+        with dask.config.set(settings), _sigint_ignored_by_children():
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=None, silence_logs=logging.ERROR)
+        with cluster, Client(cluster) as client:
             yield Pool(client.get_executor(pure=False), (KilledWorker,), MAX_RETRIES,
                        f"Dask LocalCluster, {workers} worker(s) at {cluster.scheduler_address}")
         return
@@ -210,6 +223,20 @@ def open_pool(kind: str, address: str | None, workers: int) -> Iterator[Pool]:
         yield Pool(client.get_executor(pure=False), (KilledWorker,), max(0, MAX_RETRIES - allowed),
                    f"Dask scheduler {address}, {n_workers} worker(s)"
                    + (f"; it retries a lost chunk {allowed} time(s) itself" if allowed else ""))
+
+
+@contextlib.contextmanager
+def _sigint_ignored_by_children():
+    """Ignore SIGINT while the cluster's worker processes are started: they inherit it (Python leaves an ignored
+    SIGINT ignored), so a Ctrl-C reaches this process alone, which stops the run and closes the cluster."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _allowed_failures(dask_scheduler) -> int:
