@@ -4,13 +4,14 @@
 flies them one at a time; the batched fleet loop slots in here without changing anything else.
 
 A row (`row_of`) holds `status` (completed | diverged | error), `reason` (why it diverged or failed, else
-''), and the metrics of `cosim.analysis.metrics.summarize` flattened to `group.name` columns
-(`rms_error.velocity`, `saturation_pct.rudder_deg`, ...; None, a null in the tables, where a metric has no
-value, e.g. a settling time when |e| never settled; a metric that is None as a whole, such as the gust
-metrics of a flight without a gust, gives no columns, and the assembled table holds nulls there), plus `mse` (the mean of e^2 over every output and tick: Table 3)
-and `wall_s`. Any new per-output or per-input metric of `summarize` becomes a column by itself. A flight
-that raises is an `error` row with the exception as its reason. A flight stopped by Ctrl-C is never a
-row: the chunk raises, so it is not written and a resume flies it again.
+''), the metrics of `cosim.analysis.metrics.summarize` flattened to `group.name` columns
+(`rms_error.velocity`, `saturation_pct.rudder_deg`, `envelope.first_exit_s`, ...), `mse` (the mean of e^2
+over every output and tick: Table 3) and `wall_s`. Numbers become floats, flags (`envelope.degraded`) stay
+booleans, a metric without a value (a settling time when |e| never settled) is None, a null in the tables;
+a metric that is None as a whole (the gust metrics of a flight without a gust) gives no columns, and tables
+nested deeper (the envelope's bounds) are constants and left out. A new metric of `summarize` becomes a
+column by itself. A flight that raises is an `error` row with the exception as its reason. A flight
+stopped by Ctrl-C is never a row: the chunk raises, so it is not written and a resume flies it again.
 """
 
 from __future__ import annotations
@@ -24,7 +25,9 @@ import numpy as np
 from cosim.campaign.cases import Flight
 from cosim.config import FlightConfig
 
-NOT_METRICS = ("status", "message", "steady_window_s", "settle_bounds", "gain_changes", "realtime_factor")
+NOT_METRICS = ("status", "message", "steady_window_s", "settle_bounds", "gain_changes", "realtime_factor",
+               "refused_gain_changes_unrecorded")
+"""Summary entries that are settings, constants or ground-station records, not results of the flight."""
 
 
 @dataclass(frozen=True)
@@ -39,12 +42,14 @@ def row_of(summary: dict, mse: float) -> dict:
     """A flight's row from its `summarize` dict."""
     row = {"status": summary["status"], "reason": summary["message"], "mse": mse}
     for key, value in summary.items():
-        if key in NOT_METRICS:
+        if key in NOT_METRICS or value is None:
             continue
-        if isinstance(value, dict):
-            row.update({f"{key}.{name}": None if v is None else float(v) for name, v in value.items()})
-        elif isinstance(value, (int, float)):
-            row[key] = float(value)
+        for name, v in (value.items() if isinstance(value, dict) else [(None, value)]):
+            column = key if name is None else f"{key}.{name}"
+            if v is None or isinstance(v, bool):
+                row[column] = v
+            elif isinstance(v, (int, float)):
+                row[column] = float(v)
     return row
 
 
