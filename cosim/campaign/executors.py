@@ -11,11 +11,13 @@ the runner may retry such a chunk (`retries`, so that a chunk is tried at most 1
 - `dask`: a `LocalCluster` of `workers` single-threaded worker processes on 127.0.0.1, no dashboard, started
   with the scheduler settings a campaign needs: `allowed-failures = 0` (a chunk whose worker dies fails at once
   with `KilledWorker`, and the runner's own retries apply) and `worker-saturation = 1.0` (a worker holds only
-  the chunk it flies, so a death implicates no queued chunk).
+  the chunk it flies, so a death implicates no queued chunk), and the workers' statistical profiler off (it
+  samples the flying thread's stack every 10 ms, under the GIL: measured 20-40 % slower flights with it on).
 - `dask=tcp://HOST:PORT`: a running scheduler (the user's cluster). It is reached within `CONNECT_TIMEOUT_S`
   or the run stops before anything flies. Its own `allowed-failures` is read: Dask retries lost chunks that
   many times itself, and the runner adds what is left of the budget of 2 (start the scheduler with
-  `DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=0` and `..._WORKER_SATURATION=1.0` for the exact budget).
+  `DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES=0` and `..._WORKER_SATURATION=1.0` for the exact budget,
+  and the workers with `DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False`).
 """
 
 from __future__ import annotations
@@ -200,7 +202,8 @@ def open_pool(kind: str, address: str | None, workers: int) -> Iterator[Pool]:
     from distributed import Client, KilledWorker, LocalCluster
 
     if address is None:
-        settings = {"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0}
+        settings = {"distributed.scheduler.allowed-failures": 0, "distributed.scheduler.worker-saturation": 1.0,
+                    "distributed.worker.profile.enabled": False}
         with dask.config.set(settings), _sigint_ignored_by_children():
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                    dashboard_address=None, silence_logs=logging.ERROR)
