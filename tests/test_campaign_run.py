@@ -190,16 +190,14 @@ def test_resume_after_ctrl_c_gives_the_same_table(campaign_file, reference):
 
 
 def test_refly_of_one_case_is_bit_identical(reference, capsys):
-    from cosim.analysis.metrics import summarize
-    from cosim.campaign.refly import case_config
+    from cosim.campaign.refly import case_config, fleet_summary
     from cosim.campaign.work import row_of
     from cosim.flight import fly
 
     stored = rows(reference)[7]
-    result = fly(case_config(reference, stored["id"]))
-    mine = row_of(summarize(result.recording, result.config, result.wall_s),
-                  float((result.recording["e"] ** 2).mean()))
-    assert {k: v for k, v in mine.items() if k not in WALL_COLUMNS} == {k: stored[k] for k in mine if k not in WALL_COLUMNS}
+    result = fly(case_config(reference, stored["id"]))  # alone, as `cosim fly` flies it, not in a fleet
+    mine = {k: v for k, v in row_of(fleet_summary(result.recording, result.config)).items() if k not in WALL_COLUMNS}
+    assert mine == {k: stored[k] for k in mine}  # every figure, bit for bit
     assert main(["fly", "--from-case", str(reference), stored["id"], "--mavlink", "off", "--rerun", "off"]) == 0
     assert f"identical to the campaign's row for {stored['id']}" in capsys.readouterr().out
 

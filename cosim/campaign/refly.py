@@ -1,8 +1,11 @@
 """One flight of a campaign's output folder, alone: its settings, and a check of the refly against its row.
 
 The folder's `campaign.toml` and `campaign.json` rebuild the campaign, and with it the flight's settings,
-seeds included, exactly as the campaign flew it; the loop is deterministic, so the refly is bit-identical.
-`row_check` compares the refly's metrics with the campaign's row (every column but the wall times).
+seeds included, exactly as the campaign flew it; a flight of a fleet is bit for bit the flight flown alone,
+so the refly's trace is the campaign's. Its figures are the fleet's online ones (`FleetMetrics`), which
+sum in another order than `summarize` (1e-12 apart): `row_check` replays the recorded trace through
+`FleetMetrics` tick by tick, which gives the campaign's row exactly, and compares every column but the
+wall time.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.analysis.metrics import FleetMetrics
 from cosim.campaign import cases
 from cosim.campaign.store import WALL_COLUMNS, Store
 from cosim.campaign.work import row_of
@@ -28,16 +32,26 @@ def case_config(out_dir: Path, flight_id: str) -> FlightConfig:
         raise UsageError(f"--from-case {out_dir} {exc}")
 
 
-def row_check(out_dir: Path, flight_id: str, summary: dict, recording) -> str:
-    """One line: whether the refly's metrics equal the campaign's row for the flight, bit for bit."""
-    table = Store(out_dir).table()
+def fleet_summary(recording, config: FlightConfig) -> dict:
+    """The figures a fleet computes online for this recorded flight (`FleetMetrics`, fed tick by tick)."""
+    metrics = FleetMetrics([config])
+    flying = np.ones(1, dtype=bool)
+    e, u, saturated, gust = (recording[name] for name in ("e", "u_applied", "saturated", "gust_mps"))
+    with np.errstate(all="ignore"):  # as in the fleet: a diverged flight's last tick may be non-finite
+        for k in range(len(recording)):
+            metrics.update(k, e[k:k + 1], u[k:k + 1], saturated[k:k + 1], gust[k:k + 1], flying)
+    return metrics.summary(0, config, recording.outcome, 0.0)
+
+
+def row_check(out_dir: Path, flight_id: str, result) -> str:
+    """One line: whether the refly `result` (a `FlightResult`) gives the campaign's row, bit for bit."""
     campaign = Store(out_dir).campaign()
     wanted = cases.find(campaign, flight_id).id
+    table = Store(out_dir).table()
     if table is None or wanted not in table.column("id").to_pylist():
         return f"flight {wanted} has no row in {out_dir} yet (the campaign did not reach it)"
     stored = table.filter(np.array(table.column("id").to_pylist()) == wanted).to_pylist()[0]
-    metrics = {key: value for key, value in summary.items() if key != "settings"}  # `cosim fly` adds its settings
-    mine = row_of(metrics, float(np.mean(recording["e"] ** 2)))
+    mine = row_of(fleet_summary(result.recording, result.config))
     differ = [name for name, value in mine.items() if name not in WALL_COLUMNS and not _same(value, stored.get(name))]
     if not differ:
         return f"identical to the campaign's row for {wanted} ({len(mine) - len(WALL_COLUMNS)} values, bit for bit)"

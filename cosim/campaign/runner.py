@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 from cosim.campaign.cases import Flight
 from cosim.campaign.executors import Pool
+from cosim.campaign.schema import Campaign
 from cosim.campaign.store import Store
 from cosim.campaign.work import Chunk, run_chunk
 
@@ -38,10 +39,17 @@ class RunReport:
     failures: int = 0
 
 
-def make_chunks(flights: list[Flight], chunk_size: int) -> list[Chunk]:
-    """Consecutive flights, `chunk_size` at a time, numbered from 0 (fixed by the campaign alone)."""
-    return [Chunk(n, tuple(flights[start:start + chunk_size]))
-            for n, start in enumerate(range(0, len(flights), chunk_size))]
+def make_chunks(flights: list[Flight], campaign: Campaign) -> list[Chunk]:
+    """The work units: `chunk_size` consecutive cases under one controller each (one fleet: the flights of a
+    fleet share their control law), numbered from 0 case block by case block, controller by controller
+    within a block. Fixed by the campaign alone, so a resumed run chunks as an uninterrupted one."""
+    n_controllers = len(campaign.controllers)
+    chunks = []
+    for start in range(0, campaign.cases, campaign.chunk_size):
+        cases = range(start, min(start + campaign.chunk_size, campaign.cases))
+        for c in range(n_controllers):
+            chunks.append(Chunk(len(chunks), tuple(flights[case * n_controllers + c] for case in cases)))
+    return chunks
 
 
 def lost_rows(chunk: Chunk, reason: str) -> list[dict]:

@@ -2,7 +2,7 @@
 
 Top-level keys (defaults in `TOP_DEFAULTS`): `name`, `plant`, `aircraft`, `manoeuvre`, `duration_s`,
 `control_rate_hz`, `fdm_rate_hz`, `steady_window_s`, `cases`, `seed` (the root of every case's seed),
-`chunk_size` (cases x controllers flown per work unit), `[[controllers]]`, `[dispersions]`.
+`chunk_size` (cases per work unit, flown by one controller as one fleet), `[[controllers]]`, `[dispersions]`.
 
 `[[controllers]]` (default: one, the paper's RISE-adaptive law with the gains of Eq. 44): `label` (letters,
 digits, `_ . + -`; unique), `law` (rise-adaptive | rise), `self_tune`, `gains` (`K`, `beta`, `Lambda`: a number

@@ -1,17 +1,20 @@
 """The worker side: fly a chunk of a campaign's flights and return one row per flight.
 
-`fly_rows(configs)` is the fleet-shaped interface, a list of settings in and a list of rows out. Today it
-flies them one at a time; the batched fleet loop slots in here without changing anything else.
+`fly_rows(configs)` takes the flights of one chunk (one control law) and flies them as one fleet
+(`cosim.fleet.fly_fleet`: in lockstep, figures computed online; a flight of a fleet is bit for bit the
+flight flown alone). If the fleet cannot fly (a flight that cannot be trimmed, say), each flight is flown
+as a fleet of its own, so that only the flights that cannot fly become `error` rows, with the exception as
+their reason.
 
 A row (`row_of`) holds `status` (completed | diverged | error), `reason` (why it diverged or failed, else
 ''), the metrics of `cosim.analysis.metrics.summarize` flattened to `group.name` columns
-(`rms_error.velocity`, `saturation_pct.rudder_deg`, `envelope.first_exit_s`, ...), `mse` (the mean of e^2
-over every output and tick: Table 3) and `wall_s`. Numbers become floats, flags (`envelope.degraded`) stay
-booleans, a metric without a value (a settling time when |e| never settled) is None, a null in the tables;
-a metric that is None as a whole (the gust metrics of a flight without a gust) gives no columns, and tables
-nested deeper (the envelope's bounds) are constants and left out. A new metric of `summarize` becomes a
-column by itself. A flight that raises is an `error` row with the exception as its reason. A flight
-stopped by Ctrl-C is never a row: the chunk raises, so it is not written and a resume flies it again.
+(`rms_error.velocity`, `saturation_pct.rudder_deg`, `mse`, ...) and `wall_s` (the flight's share of its
+fleet's stepping time, which leaves out building the flights: the trims). Numbers become floats, flags stay booleans, a metric without a value (a settling
+time when |e| never settled) is None, a null in the tables; a metric that is None as a whole (the gust
+metrics of a flight without a gust, the envelope, which judges ground-station gain changes) gives no
+columns, and tables nested deeper are constants and left out. A new metric of `summarize` becomes a column
+by itself. A flight stopped by Ctrl-C is never a row: the chunk raises, so it is not written and a resume
+flies it again.
 """
 
 from __future__ import annotations
@@ -19,8 +22,6 @@ from __future__ import annotations
 import traceback
 from dataclasses import dataclass
 from typing import Sequence
-
-import numpy as np
 
 from cosim.campaign.cases import Flight
 from cosim.config import FlightConfig
@@ -38,9 +39,9 @@ class Chunk:
     flights: tuple[Flight, ...]
 
 
-def row_of(summary: dict, mse: float) -> dict:
+def row_of(summary: dict) -> dict:
     """A flight's row from its `summarize` dict."""
-    row = {"status": summary["status"], "reason": summary["message"], "mse": mse}
+    row = {"status": summary["status"], "reason": summary["message"]}
     for key, value in summary.items():
         if key in NOT_METRICS or value is None:
             continue
@@ -54,23 +55,29 @@ def row_of(summary: dict, mse: float) -> dict:
 
 
 def fly_rows(configs: Sequence[FlightConfig]) -> list[dict]:
-    """Fly every config to its end (or divergence) and return its row; KeyboardInterrupt if interrupted."""
-    from cosim.analysis.metrics import summarize
-    from cosim.flight import fly
+    """Fly the configs (one control law) as a fleet and return their rows (module docstring)."""
+    from cosim.fleet import fly_fleet
 
-    rows = []
-    for config in configs:
-        try:
-            result = fly(config)
-        except Exception as exc:  # a case that cannot fly is a result of the campaign, not a crash of it
-            line = traceback.format_exception_only(type(exc), exc)[-1].strip()
-            rows.append({"status": "error", "reason": line})
-            continue
-        if result.outcome.status == "interrupted":
-            raise KeyboardInterrupt(result.outcome.message)
-        rec = result.recording
-        rows.append(row_of(summarize(rec, config, result.wall_s), float(np.mean(rec["e"] ** 2))))
-    return rows
+    try:
+        result = fly_fleet(configs)
+    except KeyboardInterrupt:
+        raise
+    except Exception:
+        if len(configs) == 1:
+            raise
+        return [row for config in configs for row in _alone(config)]
+    share_s = result.wall_s / len(configs)  # the fleet steps its flights together: each its share
+    return [row_of(dict(flight.summary, wall_s=share_s)) for flight in result.flights]
+
+
+def _alone(config: FlightConfig) -> list[dict]:
+    """The row of one flight flown as a fleet of its own, an `error` row if it cannot fly."""
+    try:
+        return fly_rows([config])
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # a case that cannot fly is a result of the campaign, not a crash of it
+        return [{"status": "error", "reason": traceback.format_exception_only(type(exc), exc)[-1].strip()}]
 
 
 def run_chunk(chunk: Chunk) -> list[dict]:

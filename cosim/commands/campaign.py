@@ -40,7 +40,7 @@ def run(args) -> int:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
     out = args.out if args.out is not None else Path(campaign.name)
     store = Store.open(out, campaign, args.resume)
-    chunks = runner.make_chunks(flights, campaign.chunk_size)
+    chunks = runner.make_chunks(flights, campaign)
     resume = f"cosim campaign {shlex.quote(str(args.file))} --out {shlex.quote(str(out))} --resume"
     try:
         with executors.open_pool(kind, address, args.workers) as pool:
