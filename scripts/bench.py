@@ -15,6 +15,12 @@ Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim
            reported on its own, as microseconds per tick above `b1`;
 - `paper1`, `paperN`  `cosim paper --runs 5` (`cosim.studies.paper_tables.run_study`: seven table rows, one
            fleet each, 35 flights of 30 s) on 1 worker and on `os.cpu_count()` workers, the whole call timed.
+- `camp1`, `camp2`, `dask2`  `cosim campaign` on `BENCH_CAMPAIGN` (`BENCH_CASES` JSBSim cases of 10 s with
+           gusts, turbulence and mass dispersions, 8 per chunk) on the local pool with 1 and 2 workers and on a
+           Dask LocalCluster of 2 workers, interleaved for `--campaign-reps` rounds (default 3). Timed is the
+           runner (`cosim.campaign.runner.run`: submit, fly, write every chunk) with the workers already up;
+           starting the pool is reported beside it. Reported: cases per minute, the 2-worker speed-up
+           camp1/camp2 (target >= 1.8) and Dask's overhead dask2/camp2 - 1 (target <= 10 %).
 
 Method: every measurement runs in a fresh subprocess; the loop cases are interleaved a b1 b2 c fleet a ... for
 `--reps` rounds (default 5), the sinks and the paper study for `--other-reps` rounds (default 1), and the
@@ -28,7 +34,7 @@ second (per simulated flight-second for the fleet), so they stay fair when a fli
 short floor (about half a second) varies most from round to round on a shared machine, so the ratios of
 the fastest rounds are given beside the ratios of the medians.
 
-Usage: python scripts/bench.py [--json PATH] [--reps N] [--other-reps N]
+Usage: python scripts/bench.py [--json PATH] [--reps N] [--other-reps N] [--campaign-reps N]
        python scripts/bench.py --profile      (the per-component profile below, case b1 and c, 20 s)
 
 Profile of case b1 (controller 1 kHz, JSBSim 2 kHz, 20 s; `--profile`, `scripts/bench_profile.py`): each
@@ -86,6 +92,24 @@ SINK_S = 20.0
 PAPER_RUNS = 5
 LOOP_CASES = ("a", "b1", "hold", "b2", "c", "fleet")
 OTHER_CASES = ("rerun", "mavlink", "paper1", "paperN")
+CAMPAIGN_CASES = ("camp1", "camp2", "dask2")
+BENCH_CASES = 64
+BENCH_CAMPAIGN = f"""
+name = "bench"
+duration_s = 10.0
+cases = {BENCH_CASES}
+seed = 1
+chunk_size = 8
+[dispersions.gust]
+magnitude_mps = {{ uniform = [2.0, 8.0] }}
+length_m = {{ uniform = [5.0, 60.0] }}
+start_s = 3.0
+direction = {{ list = ["down", "up", "north", "south", "east", "west"] }}
+[dispersions.turbulence]
+level = {{ list = ["light", "moderate"] }}
+[dispersions.airframe]
+mass_scale = {{ uniform = [0.95, 1.05] }}
+"""
 LABELS = {
     "a": "bare JSBSim, trim controls held",
     "b1": "fly --gust, JSBSim, controller at default rate",
@@ -97,6 +121,9 @@ LABELS = {
     "mavlink": f"b1 with the MAVLink sink (udpout, speed 0), {SINK_S:g} s",
     "paper1": f"cosim paper --runs {PAPER_RUNS}, 1 worker",
     "paperN": f"cosim paper --runs {PAPER_RUNS}, {os.cpu_count()} workers",
+    "camp1": f"cosim campaign, {BENCH_CASES} cases of 10 s, local, 1 worker",
+    "camp2": f"cosim campaign, {BENCH_CASES} cases of 10 s, local, 2 workers",
+    "dask2": f"cosim campaign, {BENCH_CASES} cases of 10 s, Dask LocalCluster, 2 workers",
 }
 
 
@@ -179,18 +206,39 @@ def _fleet() -> dict:
 
 
 def _paper_study(workers: int) -> dict:
-    from cosim.config import FlightConfig
-    from cosim.studies.paper_tables import DURATION_S, job_count, run_study
+    from cosim.config import DEFAULT_CONTROL_RATE_HZ, DEFAULT_FDM_RATE_HZ
+    from cosim.studies.paper_tables import run_study, study_campaign
 
-    base = FlightConfig(plant="paper")
+    campaign = study_campaign(PAPER_RUNS, 0, DEFAULT_CONTROL_RATE_HZ, DEFAULT_FDM_RATE_HZ)
     rss0 = _peak_rss_mb()
     wall0 = time.perf_counter()
-    study = run_study(base, runs=PAPER_RUNS, seed=0, workers=workers)
+    study = run_study(campaign, workers=workers)
     wall_s = time.perf_counter() - wall0
-    n_runs = job_count(PAPER_RUNS)
-    return {"wall_s": wall_s, "runs": n_runs, "workers": workers, "sim_s": n_runs * DURATION_S,
+    n_runs = campaign.n_flights
+    return {"wall_s": wall_s, "runs": n_runs, "workers": workers, "sim_s": n_runs * campaign.duration_s,
             "failed_runs": len(study["failed_runs"]), "rss_growth_mb": _peak_rss_mb() - rss0,
             "worker_peak_rss_mb": _peak_rss_mb(resource.RUSAGE_CHILDREN)}
+
+
+def _campaign(kind: str, workers: int) -> dict:
+    from cosim.campaign import cases, executors, runner, schema
+    from cosim.campaign.store import Store
+
+    with tempfile.TemporaryDirectory() as out:
+        campaign = schema.from_text(BENCH_CAMPAIGN, Path(out) / "bench.toml", {})
+        chunks = runner.make_chunks(cases.flights(campaign), campaign)
+        store = Store.open(Path(out) / "out", campaign, resume=False)
+        wall0 = time.perf_counter()
+        with executors.open_pool(kind, None, workers) as pool:
+            startup_s = time.perf_counter() - wall0
+            rss0 = _peak_rss_mb()
+            wall1 = time.perf_counter()
+            report = runner.run(chunks, store, pool)
+            wall_s = time.perf_counter() - wall1
+        statuses = store.table().column("status").to_pylist()
+    return {"wall_s": wall_s, "startup_s": startup_s, "flights": report.flights_written, "workers": workers,
+            "sim_s": report.flights_written * campaign.duration_s, "rss_growth_mb": _peak_rss_mb() - rss0,
+            "completed": statuses.count("completed")}
 
 
 def run_case(case: str) -> dict:
@@ -208,6 +256,9 @@ def run_case(case: str) -> dict:
         "mavlink": lambda: _flight("jsbsim", None, SINK_S, "mavlink"),
         "paper1": lambda: _paper_study(1),
         "paperN": lambda: _paper_study(os.cpu_count() or 1),
+        "camp1": lambda: _campaign("local", 1),
+        "camp2": lambda: _campaign("local", 2),
+        "dask2": lambda: _campaign("dask", 2),
     }
     if case not in runners:
         raise SystemExit(f"unknown case {case!r}")
@@ -228,12 +279,15 @@ def _summarise(samples: list[dict]) -> dict:
            "sim_s": first["sim_s"], "realtime_factor": first["sim_s"] / wall,
            "wall_s_per_sim_s": wall / first["sim_s"], "wall_s_min": min(s["wall_s"] for s in samples),
            "peak_rss_growth_mb": max(s["rss_growth_mb"] for s in samples)}
-    for key in ("status", "message", "flights", "runs", "workers", "failed_runs"):
+    for key in ("status", "message", "flights", "runs", "workers", "failed_runs", "completed"):
         if key in first:
             out[key] = first[key]
     for key in ("peak_rss_mb", "worker_peak_rss_mb"):
         if key in first:
             out[key] = max(s[key] for s in samples)
+    if "startup_s" in first:
+        out["cases_per_min"] = 60.0 * first["flights"] / wall
+        out["startup_s_median"] = statistics.median(s["startup_s"] for s in samples)
     if "fdm_steps" in first:
         out["fdm_steps"] = first["fdm_steps"]
         out["us_per_fdm_step"] = 1e6 * wall / first["fdm_steps"]
@@ -248,6 +302,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=None, metavar="PATH", help="write every figure here")
     parser.add_argument("--reps", type=int, default=5, help="rounds of a b1 b2 c fleet (medians over these)")
     parser.add_argument("--other-reps", type=int, default=1, help="rounds of the sinks and the paper study (0: skip)")
+    parser.add_argument("--campaign-reps", type=int, default=3, help="rounds of camp1 camp2 dask2 (0: skip)")
     parser.add_argument("--profile", action="store_true", help="the per-component profile of b1 and c")
     parser.add_argument("--case", default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -259,11 +314,11 @@ def main(argv: list[str] | None = None) -> int:
 
         print_profile()
         return 0
-    if args.reps < 1 or args.other_reps < 0:
-        parser.error("--reps must be >= 1, --other-reps >= 0")
+    if args.reps < 1 or args.other_reps < 0 or args.campaign_reps < 0:
+        parser.error("--reps must be >= 1, --other-reps and --campaign-reps >= 0")
 
-    samples: dict[str, list[dict]] = {case: [] for case in (*LOOP_CASES, *OTHER_CASES)}
-    rounds = [LOOP_CASES] * args.reps + [OTHER_CASES] * args.other_reps
+    samples: dict[str, list[dict]] = {case: [] for case in (*LOOP_CASES, *OTHER_CASES, *CAMPAIGN_CASES)}
+    rounds = [LOOP_CASES] * args.reps + [OTHER_CASES] * args.other_reps + [CAMPAIGN_CASES] * args.campaign_reps
     for i, cases in enumerate(rounds):
         for case in cases:
             samples[case].append(_measure_in_subprocess(case))
@@ -291,6 +346,10 @@ def _ratios(results: dict) -> dict:
                    for case in cases})
     if "paperN" in results:
         ratios["paper_speedup_N_workers"] = results["paper1"]["wall_s_median"] / results["paperN"]["wall_s_median"]
+    if "camp1" in results:
+        for suffix, key in (("", "wall_s_median"), (" (fastest rounds)", "wall_s_min")):
+            ratios[f"campaign_speedup_2_workers{suffix}"] = results["camp1"][key] / results["camp2"][key]
+            ratios[f"campaign_dask_overhead{suffix}"] = results["dask2"][key] / results["camp2"][key] - 1.0
     return ratios
 
 
@@ -308,6 +367,10 @@ def format_table(report: dict) -> str:
             lines.append(f"note: {case}: {r['message']}; its figures cover the {r['sim_s']:.3f} s flown")
     if "fleet" in report["cases"]:
         lines.append(f"fleet peak RSS {report['cases']['fleet']['peak_rss_mb']:.0f} MB")
+    for case, r in report["cases"].items():
+        if "cases_per_min" in r:
+            lines.append(f"{case}: {r['cases_per_min']:.1f} cases/min ({r['completed']} of {r['flights']} completed), "
+                         f"pool start-up {r['startup_s_median']:.2f} s (not timed)")
     if "sink_cost_us_per_tick" in report:
         lines.append("sink cost above b1, us per tick: " + ", ".join(
             f"{k} {v:.1f}" for k, v in report["sink_cost_us_per_tick"].items()))
