@@ -12,7 +12,7 @@ the runner may retry such a chunk (`retries`, so that a chunk is tried at most 1
   with the scheduler settings a campaign needs: `allowed-failures = 0` (a chunk whose worker dies fails at once
   with `KilledWorker`, and the runner's own retries apply) and `worker-saturation = 1.0` (a worker holds only
   the chunk it flies, so a death implicates no queued chunk), and the workers' statistical profiler off (it
-  samples the flying thread's stack every 10 ms, under the GIL: measured 20-40 % slower flights with it on).
+  samples the flying thread's stack every 10 ms, under the GIL: measured 7-25 % slower campaigns with it on).
 - `dask=tcp://HOST:PORT`: a running scheduler (the user's cluster). It is reached within `CONNECT_TIMEOUT_S`
   or the run stops before anything flies. Its own `allowed-failures` is read: Dask retries lost chunks that
   many times itself, and the runner adds what is left of the budget of 2 (start the scheduler with
