@@ -16,7 +16,7 @@ Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim
 - `paper1`, `paperN`  `cosim paper --runs 5` (`cosim.studies.paper_tables.run_study`: seven table rows, one
            fleet each, 35 flights of 30 s) on 1 worker and on `os.cpu_count()` workers, the whole call timed.
 - `camp1`, `camp2`, `dask2`  `cosim campaign` on `BENCH_CAMPAIGN` (`BENCH_CASES` JSBSim cases of 10 s with
-           gusts, turbulence and mass dispersions, 8 per chunk) on the local pool with 1 and 2 workers and on a
+           gusts, turbulence and mass dispersions, the paper's manoeuvre, 8 per chunk, so each chunk a fleet) on the local pool with 1 and 2 workers and on a
            Dask LocalCluster of 2 workers, interleaved for `--campaign-reps` rounds (default 3). Timed is the
            runner (`cosim.campaign.runner.run`: submit, fly, write every chunk) with the workers already up;
            starting the pool is reported beside it. Reported: cases per minute, the 2-worker speed-up
@@ -96,6 +96,8 @@ CAMPAIGN_CASES = ("camp1", "camp2", "dask2")
 BENCH_CASES = 64
 BENCH_CAMPAIGN = f"""
 name = "bench"
+manoeuvre = "paper"
+airspeed_filter_rps = 0.0
 duration_s = 10.0
 cases = {BENCH_CASES}
 seed = 1

@@ -26,6 +26,8 @@ from cosim.cli import main
 CAMPAIGN = """
 name = "twelve"
 plant = "jsbsim"
+manoeuvre = "paper"          # the paper's manoeuvre on the pitot's airspeed flies as a fleet
+airspeed_filter_rps = 0.0
 duration_s = 5.0
 control_rate_hz = 500.0
 fdm_rate_hz = 1000.0
@@ -146,7 +148,11 @@ def dask_cluster(tmp_path_factory):
         for proc in reversed(procs):
             proc.terminate()
         for proc in procs:
-            proc.wait(timeout=30)
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:  # a worker that does not close in time is killed
+                proc.kill()
+                proc.wait(timeout=15)
 
 
 def test_a_running_dask_scheduler_gives_the_same_table(campaign_file, reference, dask_cluster):
@@ -200,6 +206,20 @@ def test_refly_of_one_case_is_bit_identical(reference, capsys):
     assert mine == {k: stored[k] for k in mine}  # every figure, bit for bit
     assert main(["fly", "--from-case", str(reference), stored["id"], "--mavlink", "off", "--rerun", "off"]) == 0
     assert f"identical to the campaign's row for {stored['id']}" in capsys.readouterr().out
+
+
+def test_a_hold_campaign_flies_alone_with_the_outer_loop_figures(tmp_path, capsys):
+    path = tmp_path / "hold.toml"
+    path.write_text('name = "hold"\nmanoeuvre = "hold"\nduration_s = 3.0\ncases = 2\n'
+                    '[dispersions.gust]\nstart_s = 1.0\nmagnitude_mps = { uniform = [2.0, 6.0] }\n')
+    out = tmp_path / "hold"
+    assert main(["campaign", str(path), "--workers", "1", "--out", str(out)]) == 0
+    table = rows(out)
+    assert [r["status"] for r in table] == ["completed", "completed"]
+    assert any(key.startswith("hold.") for key in table[0])  # the hold's figures are columns of their own
+    capsys.readouterr()
+    assert main(["fly", "--from-case", str(out), "1", "--mavlink", "off", "--rerun", "off"]) == 0
+    assert "identical to the campaign's row for 1:rise-adaptive" in capsys.readouterr().out
 
 
 def _die_on_one(x: int) -> int:

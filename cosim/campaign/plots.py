@@ -129,14 +129,17 @@ def write_plots(columns: dict, metrics: list[str], inputs: list[str], controller
         if not members:
             continue
         cols = min(4, len(members))
-        fig, axes = plt.subplots(1, cols, figsize=(3.6 * cols, 3.0), squeeze=False)
-        for ax, metric in zip(axes[0], members):
+        grid_rows = -(-len(members) // cols)
+        fig, axes = plt.subplots(grid_rows, cols, figsize=(3.6 * cols, 3.0 * grid_rows), squeeze=False)
+        for ax in list(axes.flat)[len(members):]:
+            ax.axis("off")
+        for ax, metric in zip(axes.flat, members):
             for label in controllers:
                 values = columns[metric][ok & (columns["controller"] == label)]
                 values = values[np.isfinite(values)]
                 if values.size:
                     ax.hist(values, bins=20, histtype="step", linewidth=1.4, label=label)
-            ax.set_title(metric.partition(".")[2] or metric, fontsize=9)
+            ax.set_title(metric.partition(".")[2] or metric, fontsize=8)
         axes[0][0].legend(fontsize=7)
         fig.suptitle(f"{name}: {family} (completed flights)", fontsize=10)
         fig.tight_layout()

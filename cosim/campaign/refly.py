@@ -2,10 +2,10 @@
 
 The folder's `campaign.toml` and `campaign.json` rebuild the campaign, and with it the flight's settings,
 seeds included, exactly as the campaign flew it; a flight of a fleet is bit for bit the flight flown alone,
-so the refly's trace is the campaign's. Its figures are the fleet's online ones (`FleetMetrics`), which
-sum in another order than `summarize` (1e-12 apart): `row_check` replays the recorded trace through
-`FleetMetrics` tick by tick, which gives the campaign's row exactly, and compares every column but the
-wall time.
+so the refly's trace is the campaign's. A flight the campaign flew alone has the figures of `summarize`;
+one it flew in a fleet the fleet's online ones (`FleetMetrics`), which sum in another order (1e-12 apart):
+`row_check` then replays the recorded trace through `FleetMetrics` tick by tick, which gives the campaign's
+row exactly. It compares every column but the wall time.
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.analysis.metrics import FleetMetrics
+from cosim.analysis.metrics import FleetMetrics, summarize
 from cosim.campaign import cases
 from cosim.campaign.store import WALL_COLUMNS, Store
-from cosim.campaign.work import row_of
+from cosim.campaign.work import in_fleet, row_of
 from cosim.config import FlightConfig
 from cosim.errors import SettingError, UsageError
 
@@ -51,7 +51,9 @@ def row_check(out_dir: Path, flight_id: str, result) -> str:
     if table is None or wanted not in table.column("id").to_pylist():
         return f"flight {wanted} has no row in {out_dir} yet (the campaign did not reach it)"
     stored = table.filter(np.array(table.column("id").to_pylist()) == wanted).to_pylist()[0]
-    mine = row_of(fleet_summary(result.recording, result.config))
+    config = cases.find(campaign, flight_id).config
+    mine = row_of(fleet_summary(result.recording, config) if in_fleet(config)
+                  else summarize(result.recording, config, result.wall_s))
     differ = [name for name, value in mine.items() if name not in WALL_COLUMNS and not _same(value, stored.get(name))]
     if not differ:
         return f"identical to the campaign's row for {wanted} ({len(mine) - len(WALL_COLUMNS)} values, bit for bit)"

@@ -99,11 +99,11 @@ def format_campaign(summary: dict) -> str:
         lines.append(f"controller {label}: {block['flights']} flights, {block['completed']} completed, "
                      f"{block['diverged']} diverged, {block['error']} error; failure rate "
                      f"{'-' if rate is None else f'{100 * rate:.1f} %'} (95 % Wilson {100 * low:.1f}-{100 * high:.1f} %)")
-        lines.append(f"  {'metric':<36}{'mean':>11}{'median':>11}{'p95':>11}{'max':>11}")
+        lines.append(f"  {'metric':<46}{'mean':>11}{'median':>11}{'p95':>11}{'max':>11}")
         for name, s in block["metrics"].items():
             cells = "".join(f"{'-' if s[k] is None else f'{s[k]:.3e}':>11}" for k in ("mean", "median", "p95", "max"))
             missing = f"  ({s['n_missing']} without a value)" if s["n_missing"] else ""
-            lines.append(f"  {name:<36}{cells}{missing}")
+            lines.append(f"  {name:<46}{cells}{missing}")
     lines.append(f"worst {len(summary['worst'])}:")
     for w in summary["worst"]:
         lines.append(f"  {w['id']:<18}{w['status']:<10}{w['reason'][:60]:<62}{w['refly']}")

@@ -1,6 +1,9 @@
 """The campaign file (TOML): what it may hold, checked in full before anything flies.
 
-Top-level keys (defaults in `TOP_DEFAULTS`): `name`, `plant`, `aircraft`, `manoeuvre`, `duration_s`,
+Top-level keys (defaults in `TOP_DEFAULTS`): `name`, `plant`, `aircraft`, `manoeuvre` (paper, hold or loiter, as
+`cosim fly --manoeuvre`; unset: the plant's default, hold on JSBSim, paper on the paper's plant), and beside it
+`excitation`, `anti_windup` (true or false), `loiter_radius_m`, `airspeed_filter_rps` (unset: `cosim fly`'s
+defaults), `duration_s`,
 `control_rate_hz`, `fdm_rate_hz`, `steady_window_s`, `cases`, `seed` (the root of every case's seed),
 `chunk_size` (cases per work unit, flown by one controller as one fleet), `[[controllers]]`, `[dispersions]`.
 
@@ -30,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from controller import RiseGains
+from controller.outer_loop import MANOEUVRES
 from cosim import config as cfg
 from cosim.campaign.dispersions import Dispersion, Grid, Kind, parse
 from cosim.environment.gust import DIRECTIONS_NED
@@ -41,9 +45,6 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - the fallback for Python 3.10
     import tomli as tomllib
-
-MANOEUVRES = ("paper",)
-"""What the aircraft is asked to fly: today only the paper's reference manoeuvre (`cosim fly`'s)."""
 
 INPUTS: dict[str, Kind] = {
     "gust.magnitude_mps": Kind("number"),
@@ -66,10 +67,13 @@ INPUTS: dict[str, Kind] = {
 random streams, `cosim.campaign.cases`)."""
 
 TOP_DEFAULTS = {
-    "name": None, "plant": "jsbsim", "aircraft": "osprey", "manoeuvre": "paper", "duration_s": 30.0,
+    "name": None, "plant": "jsbsim", "aircraft": "osprey", "manoeuvre": None, "duration_s": 30.0,
     "control_rate_hz": cfg.DEFAULT_CONTROL_RATE_HZ, "fdm_rate_hz": cfg.DEFAULT_FDM_RATE_HZ,
     "steady_window_s": None, "cases": None, "seed": 0, "chunk_size": 4, "controllers": None, "dispersions": {},
+    **dict.fromkeys(("excitation", "loiter_radius_m", "anti_windup", "airspeed_filter_rps")),
 }
+FLIGHT_OPTIONS = ("excitation", "loiter_radius_m", "anti_windup", "airspeed_filter_rps")
+"""Top-level keys that are `FlightConfig` fields of the same name (validated there)."""
 CONTROLLER_KEYS = ("label", "law", "self_tune", "gains", "snr_db")
 GAIN_KEYS = ("K", "beta", "Lambda", "Gamma", "phi_bound")
 _LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*\Z")
@@ -114,7 +118,7 @@ class Campaign:
     overrides: dict
     plant: str
     aircraft: str
-    manoeuvre: str
+    manoeuvre: str | None
     duration_s: float
     control_rate_hz: float
     fdm_rate_hz: float
@@ -124,6 +128,8 @@ class Campaign:
     chunk_size: int
     controllers: tuple[ControllerSpec, ...]
     dispersions: dict[str, Dispersion]
+    options: dict
+    """The `FLIGHT_OPTIONS` the file sets, passed to every flight as they are."""
 
     @property
     def grid_size(self) -> int:
@@ -171,12 +177,17 @@ def _campaign(raw: dict, source: Path, text: str, overrides: dict) -> Campaign:
         if key not in TOP_DEFAULTS:
             raise _unknown(key, TOP_DEFAULTS)
     top = {**TOP_DEFAULTS, **raw}
-    for key, allowed in (("plant", cfg.PLANTS), ("manoeuvre", MANOEUVRES)):
-        Kind("name", allowed).check(key, top[key])
+    Kind("name", cfg.PLANTS).check("plant", top["plant"])
+    if top["manoeuvre"] is not None:
+        Kind("name", MANOEUVRES).check("manoeuvre", top["manoeuvre"])
     for key in ("duration_s", "control_rate_hz", "fdm_rate_hz"):
         top[key] = Kind("number").check(key, top[key])
-    if top["steady_window_s"] is not None:
-        top["steady_window_s"] = Kind("number").check("steady_window_s", top["steady_window_s"])
+    for key in ("steady_window_s", "loiter_radius_m", "airspeed_filter_rps"):
+        if top[key] is not None:
+            top[key] = Kind("number").check(key, top[key])
+    for key in ("excitation", "anti_windup"):
+        if top[key] is not None and not isinstance(top[key], bool):
+            raise SettingError(key, f"must be true or false, got {top[key]!r}")
     if not isinstance(top["aircraft"], str):
         raise SettingError("aircraft", f"must be a name, got {top['aircraft']!r}")
     top["seed"] = _whole("seed", top["seed"], 0, 2**63 - 1)
@@ -194,7 +205,8 @@ def _campaign(raw: dict, source: Path, text: str, overrides: dict) -> Campaign:
                     aircraft=top["aircraft"], manoeuvre=top["manoeuvre"], duration_s=top["duration_s"],
                     control_rate_hz=top["control_rate_hz"], fdm_rate_hz=top["fdm_rate_hz"],
                     steady_window_s=top["steady_window_s"], cases=cases, seed=top["seed"],
-                    chunk_size=top["chunk_size"], controllers=controllers, dispersions=dispersions)
+                    chunk_size=top["chunk_size"], controllers=controllers, dispersions=dispersions,
+                    options={key: top[key] for key in FLIGHT_OPTIONS if top[key] is not None})
 
 
 def _whole(key: str, value, low: int, high: int) -> int:

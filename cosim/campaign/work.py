@@ -1,20 +1,21 @@
 """The worker side: fly a chunk of a campaign's flights and return one row per flight.
 
-`fly_rows(configs)` takes the flights of one chunk (one control law) and flies them as one fleet
-(`cosim.fleet.fly_fleet`: in lockstep, figures computed online; a flight of a fleet is bit for bit the
-flight flown alone). If the fleet cannot fly (a flight that cannot be trimmed, say), each flight is flown
-as a fleet of its own, so that only the flights that cannot fly become `error` rows, with the exception as
-their reason.
+`fly_rows(configs)` takes the flights of one chunk (one control law). Flights of the paper's manoeuvre fly
+as one fleet (`cosim.fleet.fly_fleet`: in lockstep, figures computed online; a flight of a fleet is bit for
+bit the flight flown alone); if the fleet cannot fly (a flight that cannot be trimmed, say), each flight is
+flown as a fleet of its own, so that only the flights that cannot fly become `error` rows, with the
+exception as their reason. Flights with an outer loop (hold, loiter) cannot share a fleet: each flies alone
+(`cosim.flight.fly`, figures by `summarize`, the hold's and the loiter's included). `in_fleet` says which.
 
 A row (`row_of`) holds `status` (completed | diverged | error), `reason` (why it diverged or failed, else
-''), the metrics of `cosim.analysis.metrics.summarize` flattened to `group.name` columns
-(`rms_error.velocity`, `saturation_pct.rudder_deg`, `mse`, ...) and `wall_s` (the flight's share of its
-fleet's stepping time, which leaves out building the flights: the trims). Numbers become floats, flags stay booleans, a metric without a value (a settling
-time when |e| never settled) is None, a null in the tables; a metric that is None as a whole (the gust
-metrics of a flight without a gust, the envelope, which judges ground-station gain changes) gives no
-columns, and tables nested deeper are constants and left out. A new metric of `summarize` becomes a column
-by itself. A flight stopped by Ctrl-C is never a row: the chunk raises, so it is not written and a resume
-flies it again.
+''), the metrics of `cosim.analysis.metrics.summarize` flattened to dotted columns (`rms_error.velocity`,
+`saturation_pct.rudder_deg`, `mse`, `hold.after_gust.altitude_m.peak`, ...) and `wall_s` (a flight alone:
+its stepping time; in a fleet: its share of the fleet's, which leaves out building the flights, the trims).
+Numbers become floats, flags stay booleans, a slot without a value (a settling time when |e| never settled)
+is None, a null in the tables; a metric that is None as a whole (the gust metrics without a gust, the
+hold's without a hold, the envelope in a fleet) gives no columns; settings, constants and ground-station
+records (`NOT_METRICS`) are left out. A new metric of `summarize` becomes a column by itself. A flight stopped by Ctrl-C is never a
+row: the chunk raises, so it is not written and a resume flies it again.
 """
 
 from __future__ import annotations
@@ -26,9 +27,10 @@ from typing import Sequence
 from cosim.campaign.cases import Flight
 from cosim.config import FlightConfig
 
-NOT_METRICS = ("status", "message", "steady_window_s", "settle_bounds", "gain_changes", "realtime_factor",
-               "refused_gain_changes_unrecorded")
-"""Summary entries that are settings, constants or ground-station records, not results of the flight."""
+NOT_METRICS = ("status", "message", "manoeuvre", "excitation", "steady_window_s", "gust_start_s", "settle_bounds",
+               "envelope.bounds", "gain_changes", "refused_gain_changes_unrecorded", "repositions",
+               "refused_repositions_unrecorded", "realtime_factor", "hold.after_s")
+"""Summary entries (dotted paths) that are settings, constants or ground-station records, not results."""
 
 
 @dataclass(frozen=True)
@@ -42,22 +44,45 @@ class Chunk:
 def row_of(summary: dict) -> dict:
     """A flight's row from its `summarize` dict."""
     row = {"status": summary["status"], "reason": summary["message"]}
-    for key, value in summary.items():
-        if key in NOT_METRICS or value is None:
-            continue
-        for name, v in (value.items() if isinstance(value, dict) else [(None, value)]):
-            column = key if name is None else f"{key}.{name}"
-            if v is None or isinstance(v, bool):
-                row[column] = v
-            elif isinstance(v, (int, float)):
-                row[column] = float(v)
+    _flatten(summary, "", row)
     return row
 
 
+def _flatten(table: dict, prefix: str, row: dict) -> None:
+    """The numbers (floats), flags and per-slot Nones of `table` into `row`, by dotted path."""
+    for key, value in table.items():
+        path = prefix + key
+        if path in NOT_METRICS:
+            continue
+        if isinstance(value, dict):
+            _flatten(value, path + ".", row)
+        elif value is None:
+            if prefix:  # a slot without a value; a whole metric that is None gives no columns
+                row[path] = None
+        elif isinstance(value, bool):
+            row[path] = value
+        elif isinstance(value, (int, float)):
+            row[path] = float(value)
+
+
+def in_fleet(config: FlightConfig) -> bool:
+    """Whether a campaign flies this flight in a fleet (else alone)."""
+    from cosim.fleet import check_fleet
+    from cosim.errors import SettingError
+
+    try:
+        check_fleet([config])
+    except SettingError:
+        return False
+    return True
+
+
 def fly_rows(configs: Sequence[FlightConfig]) -> list[dict]:
-    """Fly the configs (one control law) as a fleet and return their rows (module docstring)."""
+    """Fly the configs (one control law) and return their rows (module docstring)."""
     from cosim.fleet import fly_fleet
 
+    if not all(in_fleet(config) for config in configs):
+        return [row for config in configs for row in _alone(config)]
     try:
         result = fly_fleet(configs)
     except KeyboardInterrupt:
@@ -71,13 +96,22 @@ def fly_rows(configs: Sequence[FlightConfig]) -> list[dict]:
 
 
 def _alone(config: FlightConfig) -> list[dict]:
-    """The row of one flight flown as a fleet of its own, an `error` row if it cannot fly."""
+    """The row of one flight flown alone (a fleet of its own for the paper's manoeuvre), an `error` row if it
+    cannot fly."""
+    from cosim.analysis.metrics import summarize
+    from cosim.flight import fly
+
     try:
-        return fly_rows([config])
+        if in_fleet(config):
+            return fly_rows([config])
+        result = fly(config)
     except KeyboardInterrupt:
         raise
     except Exception as exc:  # a case that cannot fly is a result of the campaign, not a crash of it
         return [{"status": "error", "reason": traceback.format_exception_only(type(exc), exc)[-1].strip()}]
+    if result.outcome.status == "interrupted":
+        raise KeyboardInterrupt(result.outcome.message)
+    return [row_of(summarize(result.recording, config, result.wall_s))]
 
 
 def run_chunk(chunk: Chunk) -> list[dict]:

@@ -131,9 +131,9 @@ def config_from_args(args) -> cfg.FlightConfig:
     )
 
 
-FLIGHT_FLAGS = ("plant", "aircraft", "duration_s", "control_rate_hz", "fdm_rate_hz", "controller", "self_tune",
-                "gust", "gust_magnitude_mps", "gust_length_m", "gust_start_s", "gust_direction", "turbulence",
-                "snr_db", "seed")
+FLIGHT_FLAGS = ("plant", "aircraft", "duration_s", "control_rate_hz", "fdm_rate_hz", "manoeuvre", "excitation",
+                "loiter_radius_m", "anti_windup", "airspeed_filter_rps", "controller", "self_tune", "gust",
+                "gust_magnitude_mps", "gust_length_m", "gust_start_s", "gust_direction", "turbulence", "snr_db", "seed")
 
 
 def _case_config(args) -> cfg.FlightConfig:
