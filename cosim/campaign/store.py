@@ -11,7 +11,9 @@
 Resuming reads the finished chunks and flies the others; the chunks are numbered by the campaign
 (`chunk_size` consecutive flights each), so the final table does not depend on how often the campaign was
 stopped. The columns come in a fixed order: `id`, `index`, `case`, `controller`, the inputs, `status`,
-`reason`, then the metrics in the order the first chunk with metrics gives them.
+`reason`, then the metrics in the order the first chunk with metrics gives them; a column that is only the
+None of a nested table (`hold.after_gust` of flights that diverged before its window, whose others have
+`hold.after_gust.*`) is dropped.
 """
 
 from __future__ import annotations
@@ -106,6 +108,10 @@ class Store:
         if not parts:
             return None
         table = pa.concat_tables(parts, promote_options="default").sort_by("index")
+        names = table.column_names
+        placeholders = [name for name in names if table.column(name).null_count == table.num_rows
+                        and any(other.startswith(name + ".") for other in names)]
+        table = table.drop_columns(placeholders)  # a nested table that was None where it had no value
         lead = [name for name in ("id", "index", "case", "controller") if name in table.column_names]
         inputs = [key for key in (*schema.INPUTS, "seed") if key in table.column_names]
         rest = [name for name in table.column_names if name not in (*lead, *inputs, "status", "reason")]
