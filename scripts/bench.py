@@ -98,6 +98,7 @@ BENCH_CAMPAIGN = f"""
 name = "bench"
 manoeuvre = "paper"
 airspeed_filter_rps = 0.0
+anti_windup = false
 duration_s = 10.0
 cases = {BENCH_CASES}
 seed = 1

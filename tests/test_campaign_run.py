@@ -28,6 +28,7 @@ name = "twelve"
 plant = "jsbsim"
 manoeuvre = "paper"          # the paper's manoeuvre on the pitot's airspeed flies as a fleet
 airspeed_filter_rps = 0.0
+anti_windup = false          # with it on, a JSBSim fleet cannot build its batched law yet: one by one
 duration_s = 5.0
 control_rate_hz = 500.0
 fdm_rate_hz = 1000.0
