@@ -215,7 +215,8 @@ def open_pool(kind: str, address: str | None, workers: int) -> Iterator[Pool]:
     try:
         client = Client(address, timeout=f"{CONNECT_TIMEOUT_S}s")
     except (OSError, TimeoutError) as exc:
-        raise UsageError(f"--executor dask={address}: no Dask scheduler answered within {CONNECT_TIMEOUT_S:g} s ({exc})")
+        raise UsageError(f"--executor dask={address}: no Dask scheduler answered within "
+                         f"{CONNECT_TIMEOUT_S:g} s ({exc})")
     for name in ("distributed", "distributed.client"):
         # a lost scheduler is the runner's to report, in one line; the client goes on trying to reconnect (and
         # logging it) after the runner has stopped, so the levels stay down for the rest of the process

@@ -95,10 +95,10 @@ def format_campaign(summary: dict) -> str:
     lines = []
     for label, block in summary["controllers"].items():
         low, high = block["failure_rate_wilson95"]
-        rate = block["failure_rate"]
+        rate = "-" if block["failure_rate"] is None else f"{100 * block['failure_rate']:.1f} %"
         lines.append(f"controller {label}: {block['flights']} flights, {block['completed']} completed, "
                      f"{block['diverged']} diverged, {block['error']} error; failure rate "
-                     f"{'-' if rate is None else f'{100 * rate:.1f} %'} (95 % Wilson {100 * low:.1f}-{100 * high:.1f} %)")
+                     f"{rate} (95 % Wilson {100 * low:.1f}-{100 * high:.1f} %)")
         lines.append(f"  {'metric':<46}{'mean':>11}{'median':>11}{'p95':>11}{'max':>11}")
         for name, s in block["metrics"].items():
             cells = "".join(f"{'-' if s[k] is None else f'{s[k]:.3e}':>11}" for k in ("mean", "median", "p95", "max"))

@@ -14,8 +14,8 @@ its stepping time; in a fleet: its share of the fleet's, which leaves out buildi
 Numbers become floats, flags stay booleans, a slot without a value (a settling time when |e| never settled)
 is None, a null in the tables; a metric that is None as a whole (the gust metrics without a gust, the
 hold's without a hold, the envelope in a fleet) gives no columns; settings, constants and ground-station
-records (`NOT_METRICS`) are left out. A new metric of `summarize` becomes a column by itself. A flight stopped by Ctrl-C is never a
-row: the chunk raises, so it is not written and a resume flies it again.
+records (`NOT_METRICS`) are left out. A new metric of `summarize` becomes a column by itself.
+A flight stopped by Ctrl-C is never a row: the chunk raises, so it is not written and a resume flies it again.
 """
 
 from __future__ import annotations
