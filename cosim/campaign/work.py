@@ -66,14 +66,10 @@ def _flatten(table: dict, prefix: str, row: dict) -> None:
 
 
 def in_fleet(config: FlightConfig) -> bool:
-    """Whether a campaign flies this flight in a fleet (else alone): what `cosim.fleet.check_fleet` allows,
-    but for anti-windup on JSBSim, whose batched law the fleet cannot build today (its actuator limits come
-    as N rows against the compile check's batch of one: a fleet of more than one raises ValueError)."""
+    """Whether a campaign flies this flight in a fleet (else alone): what `cosim.fleet.check_fleet` allows."""
     from cosim.errors import SettingError
     from cosim.fleet import check_fleet
 
-    if config.plant == "jsbsim" and config.effective_anti_windup:
-        return False
     try:
         check_fleet([config])
     except SettingError:
