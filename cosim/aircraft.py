@@ -24,6 +24,8 @@ from cosim.errors import SettingError, SimulationError
 ROOT_DIR = Path(__file__).resolve().parents[1]
 """The checkout: JSBSim's root directory (it finds `aircraft/NAME/NAME.xml` below it)."""
 AIRCRAFT_DIR = ROOT_DIR / "aircraft"
+ALPHA_LIMIT_RAD = 0.45
+"""The range of alpha over which the stand-in's aerodynamic tables are valid (both plants are held to it)."""
 KNOWN_AIRCRAFT: tuple[str, ...] = tuple(
     sorted(d.name for d in AIRCRAFT_DIR.iterdir() if (d / f"{d.name}.xml").is_file())
 )

@@ -21,7 +21,7 @@ Ticks are fused (`FusedFlight.block_end`) only when all of this holds, else the 
   passed (the gust's ticks fly one by one), the block stays within one block of the noise's draws, and it
   holds at most `BLOCK_TICKS` ticks, so a Ctrl-C is seen within about a millisecond.
 
-A block (or a tick) stops after a tick that the screen finds suspect (`cosim.bridge.clip_and_screen`), with that tick
+A block (or a tick) stops after a tick that the screen finds suspect (`cosim.tick_ops.clip_and_screen`), with that tick
 recorded and its plant steps not taken: the loop then asks `divergence_reason`, as after any tick.
 The reference input u_m(t_{k+1}) of each tick is evaluated in Python before the block, by the reference
 model's own functions.
@@ -33,9 +33,9 @@ import numpy as np
 
 from controller import kernel
 from controller.guided import FlightController, FlightState
-from cosim.bridge import ALPHA_LIMIT_RAD
-from cosim.bridge import command as _command
-from cosim.bridge import measure as _measure
+from cosim.aircraft import ALPHA_LIMIT_RAD
+from cosim.tick_ops import command as _command
+from cosim.tick_ops import measure as _measure
 from cosim.compiled import jit, numba
 from cosim.environment.noise import _noise
 from cosim.observer import PLANT_FIELDS, TICK_SLICES, Tick

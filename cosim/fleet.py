@@ -27,9 +27,9 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
-from cosim.aircraft import load_linear_model, start_point
+from cosim.aircraft import ALPHA_LIMIT_RAD, load_linear_model, start_point
 from cosim.analysis.metrics import FleetMetrics
-from cosim.bridge import ALPHA_LIMIT_RAD, clip_and_screen_rows, divergence_reason, steps_in_wind
+from cosim.bridge import divergence_reason, steps_in_wind
 from cosim.config import FlightConfig
 from cosim.environment.gust import GustTracker
 from cosim.environment.noise import SensorNoise
@@ -38,6 +38,7 @@ from cosim.flight import build_controller, build_plant, controller_gains
 from cosim.observer import PLANT_FIELDS, TICK_SLICES, Outcome, RunInfo, Tick
 from cosim.plants.paper import PaperFleet
 from cosim.recorder import Recorder, Recording
+from cosim.tick_ops import clip_and_screen_rows
 from cosim.units import paper_to_si
 
 SHARED = ("plant", "aircraft", "control_rate_hz", "fdm_rate_hz", "controller", "effective_anti_windup")

@@ -85,6 +85,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_cases import case_config
+
 SIM_S = 60.0
 FLEET_N = 32
 FLEET_S = 30.0
@@ -151,20 +153,11 @@ def _bare_jsbsim() -> dict:
     return {"wall_s": wall_s, "fdm_steps": n_steps, "sim_s": SIM_S, "rss_growth_mb": _peak_rss_mb() - rss0}
 
 
-def _config(plant: str, sim_s: float, control_rate_hz: float | None = None, hold: bool = False):
-    from cosim.config import DEFAULT_CONTROL_RATE_HZ, FlightConfig
-    from cosim.environment.gust import CosineGust
-
-    paper = {} if hold else {"manoeuvre": "paper", "anti_windup": False, "airspeed_filter_rps": 0.0}
-    return FlightConfig(plant=plant, duration_s=sim_s, gust=CosineGust(), speed=0.0,
-                        control_rate_hz=control_rate_hz or DEFAULT_CONTROL_RATE_HZ, **paper)
-
-
 def _warm_up(plant: str) -> None:
     """One tick of a flight: compiles (or loads) every kernel before the timed part."""
     from cosim.flight import fly
 
-    fly(_config(plant, 1e-3))
+    fly(case_config(plant, 1e-3))
 
 
 def _flight(plant: str, control_rate_hz: float | None, sim_s: float = SIM_S, sink: str | None = None,
@@ -181,7 +174,7 @@ def _flight(plant: str, control_rate_hz: float | None, sim_s: float = SIM_S, sin
         from cosim.sinks.mavlink_sink import MavlinkSink
 
         observers.append(MavlinkSink("udpout:127.0.0.1:14550"))
-    loop, recorder = build_loop(_config(plant, sim_s, control_rate_hz, hold), observers)
+    loop, recorder = build_loop(case_config(plant, sim_s, control_rate_hz, hold), observers)
     rss0 = _peak_rss_mb()
     wall0 = time.perf_counter()
     outcome = loop.run()
@@ -196,7 +189,7 @@ def _fleet() -> dict:
     from cosim.fleet import fly_fleet
 
     _warm_up("jsbsim")
-    base = _config("jsbsim", FLEET_S)
+    base = case_config("jsbsim", FLEET_S)
     configs = [dataclasses.replace(base, seed=i) for i in range(FLEET_N)]
     rss0 = _peak_rss_mb()
     result = fly_fleet(configs)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import time
 from collections import defaultdict
 
-from bench import _config  # the settings of case b1 (and c)
+from bench_cases import case_config  # the settings of case b1 (and c)
 from cosim import blocks
 from cosim.flight import build_loop, fly
 
@@ -70,7 +70,7 @@ def _wrapper_cost_s() -> float:
 
 def _fly(plant: str, wrap: bool) -> tuple[float, int, dict, dict]:
     """CPU seconds and ticks of a `PROFILE_S` flight, and the wrapped components' seconds and calls."""
-    config = _config(plant, PROFILE_S)
+    config = case_config(plant, PROFILE_S)
     loop, recorder = build_loop(config, [])
     totals, counts = defaultdict(float), defaultdict(int)
     if wrap:
@@ -97,7 +97,7 @@ def _fly(plant: str, wrap: bool) -> tuple[float, int, dict, dict]:
 
 def profile(plant: str) -> dict[str, float]:
     """us per tick per component of a `PROFILE_S` flight on `plant`, the glue and the total."""
-    fly(_config(plant, 1e-3))  # compile or load the kernels first
+    fly(case_config(plant, 1e-3))  # compile or load the kernels first
     total_s, ticks, _, _ = _fly(plant, wrap=False)
     _, wrapped_ticks, totals, counts = _fly(plant, wrap=True)
     overhead = _wrapper_cost_s()
