@@ -42,7 +42,7 @@ import numpy as np
 
 from controller import RiseGains
 from cosim.observer import GainChange
-from cosim.records import RequestRecord
+from cosim.records import RequestQueue
 
 LOOP_GAIN_LIMIT = 2.4
 """The largest K sigma dt measured stable on the paper's plant: 2.4 at 300 Hz (2.5 diverges), 2.41 at 1 kHz
@@ -114,15 +114,14 @@ def _split(name: str) -> tuple[str, int | None]:
     raise KeyError(name)
 
 
-class ControllerGains:
+class ControllerGains(RequestQueue):
     """A `GainTable` over a `RiseGains`: `request` checks and queues, `apply` hands the loop the gains for the
     next tick and records the requests."""
 
     def __init__(self, gains: RiseGains, ranges: dict[str, GainRange]):
+        super().__init__()
         self._gains = gains
         self._ranges = ranges
-        self._pending: list[GainChange] = []
-        self._record = RequestRecord()
 
     def names(self) -> list[str]:
         return [f"{p}_{i}" for p in _VECTOR_FIELDS for i in range(1, 5)] + ["GAMMA"]
@@ -141,31 +140,20 @@ class ControllerGains:
         value = float(value)
         accepted = value in self._ranges[name]
         after = value if accepted else before
-        self._pending.append(GainChange(k=-1, name=name, asked=value, before=before, after=after,
-                                        outcome="accepted" if accepted else "refused", sender=sender))
+        self._queue(GainChange(k=-1, name=name, asked=value, before=before, after=after,
+                               outcome="accepted" if accepted else "refused", sender=sender))
         if accepted:
             self._gains = self._with(self._gains, name, after)
         return after
 
-    @property
-    def pending(self) -> bool:
-        return bool(self._pending)
-
     def apply(self, k: int) -> RiseGains:
         """Record the queued requests as made before tick `k` and return the gains now in force."""
-        for change in self._pending:
-            self._record.add(dataclasses.replace(change, k=k), refused=change.outcome == "refused")
-        self._pending.clear()
+        self._flush(k)
         return self._gains
 
-    @property
-    def changes(self) -> list[GainChange]:
-        """The recorded requests (`cosim.records`)."""
-        return self._record.records
-
-    @property
-    def refused_unrecorded(self) -> int:
-        return self._record.refused_unrecorded
+    @staticmethod
+    def _refused(change: GainChange) -> bool:
+        return change.outcome == "refused"
 
     @staticmethod
     def _with(gains: RiseGains, name: str, value: float) -> RiseGains:

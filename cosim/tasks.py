@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass
 
 from controller.outer_loop import Task
-from cosim.records import RequestRecord
+from cosim.records import RequestQueue
 from cosim.geodesy import LocalFrame
 
 REPOSITION_RANGE_M = 2000.0
@@ -46,19 +46,18 @@ class Reposition:
     east_m: float = math.nan
 
 
-class TaskRequests:
+class TaskRequests(RequestQueue):
     """The task of a flight's outer loop (None: the paper's manoeuvre, which has none), as observers may
     move it: `reposition` checks and queues, the loop calls `apply` between ticks (the refused requests are
     queued too, so that every record carries the tick it was made before)."""
 
     def __init__(self, task: Task | None, home_lat_deg: float, home_lon_deg: float, home_alt_m: float,
                  can_loiter: bool = True):
+        super().__init__()
         self._task = task
         self._can_loiter = can_loiter
         self._frame = LocalFrame(home_lat_deg, home_lon_deg)
         self._home_alt_m = home_alt_m
-        self._pending: list[Reposition] = []
-        self._record = RequestRecord()
 
     @property
     def task(self) -> Task | None:
@@ -71,7 +70,7 @@ class TaskRequests:
         reason = self._refusal(lat_deg, lon_deg, altitude_m)
         if reason:
             record = Reposition(-1, lat_deg, lon_deg, altitude_m, False, reason)
-            self._pending.append(record)
+            self._queue(record)
             return record
         north, east, _ = self._frame.ned(lat_deg, lon_deg, 0.0)
         task = self._task
@@ -79,7 +78,7 @@ class TaskRequests:
             task, manoeuvre="loiter", centre_north_m=north, centre_east_m=east,
             altitude_m=task.altitude_m if math.isnan(altitude_m) else float(altitude_m))
         record = Reposition(-1, lat_deg, lon_deg, altitude_m, True, "", north, east)
-        self._pending.append(record)
+        self._queue(record)
         return record
 
     def _refusal(self, lat_deg: float, lon_deg: float, altitude_m: float) -> str:
@@ -100,24 +99,12 @@ class TaskRequests:
             return f"the altitude must lie {low:g} to {high:g} m above home, got {altitude_m} m"
         return ""
 
-    @property
-    def pending(self) -> bool:
-        return bool(self._pending)
-
     def apply(self, k: int) -> Task | None:
         """Record the queued requests, accepted or not, as made before tick `k`; returns the task now in force
         if one of them moved it, else None."""
-        moved = any(record.accepted for record in self._pending)
-        for record in self._pending:
-            self._record.add(dataclasses.replace(record, k=k), refused=not record.accepted)
-        self._pending.clear()
+        moved = any(record.accepted for record in self._flush(k))
         return self._task if moved else None
 
-    @property
-    def changes(self) -> list[Reposition]:
-        """The recorded requests (`cosim.records`)."""
-        return self._record.records
-
-    @property
-    def refused_unrecorded(self) -> int:
-        return self._record.refused_unrecorded
+    @staticmethod
+    def _refused(record: Reposition) -> bool:
+        return not record.accepted

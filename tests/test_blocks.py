@@ -11,23 +11,11 @@ from cosim.environment.gust import CosineGust
 from cosim.environment.noise import BLOCK_TICKS
 from cosim.flight import build_loop, fly
 from cosim.observer import Tick
+from idle_observer import Idle
 
 # 4.5 s: the gust's ticks (from 0.5 s) fly tick by tick between blocks, and the noise draws a second block
 PAPER = FlightConfig(plant="paper", duration_s=4.5, gust=CosineGust(start_s=0.5),
                      x0=(0.5, 0.01, 0.02, 0.01, 0.01, 0.02, 0.02, 0.01))
-
-
-class Idle:
-    """An observer that only looks: with it the loop flies tick by tick."""
-
-    def on_start(self, run):
-        pass
-
-    def on_tick(self, tick):
-        pass
-
-    def on_end(self, outcome):
-        pass
 
 
 @pytest.mark.parametrize("config", [PAPER, dataclasses.replace(PAPER, seed=7, gust=None),

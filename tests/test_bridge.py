@@ -9,6 +9,7 @@ from cosim.config import FlightConfig, rate_ratio
 from cosim.environment.gust import CosineGust
 from cosim.errors import UsageError
 from cosim.flight import build_loop, fly
+from idle_observer import Idle
 
 SHORT = FlightConfig(plant="paper", duration_s=2.0, gust=CosineGust(start_s=0.5),
                      x0=(0.5, 0.01, 0.02, 0.01, 0.01, 0.02, 0.02, 0.01))
@@ -78,10 +79,7 @@ def test_gain_change_is_applied_between_ticks_and_recorded():
 def test_ctrl_c_stops_the_run_and_keeps_the_data():
     loop, recorder = build_loop(SHORT, [])
 
-    class PressCtrlC:
-        def on_start(self, run):
-            pass
-
+    class PressCtrlC(Idle):
         def on_tick(self, tick):
             if tick.k == 50:
                 raise KeyboardInterrupt
@@ -100,13 +98,7 @@ def test_ctrl_c_while_an_observer_finishes_still_keeps_the_recording():
     """A Ctrl-C inside one observer's `on_end` (the rerun sink's wait for a live viewer) spares the others."""
     loop, recorder = build_loop(dataclasses.replace(SHORT, duration_s=0.1), [])
 
-    class CtrlCAtTheEnd:
-        def on_start(self, run):
-            pass
-
-        def on_tick(self, tick):
-            pass
-
+    class CtrlCAtTheEnd(Idle):
         def on_end(self, outcome):
             raise KeyboardInterrupt
 
