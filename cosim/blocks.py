@@ -37,7 +37,7 @@ from cosim.aircraft import ALPHA_LIMIT_RAD
 from cosim.tick_ops import command as _command
 from cosim.tick_ops import measure as _measure
 from cosim.compiled import jit, numba
-from cosim.environment.noise import _noise
+from cosim.environment.noise import awgn_rows
 from cosim.observer import PLANT_FIELDS, TICK_SLICES, Tick
 from cosim.plants import paper
 from cosim.recorder import Recorder
@@ -153,7 +153,7 @@ def _control(k, j, rows, saturated_rows, row0, draws_start, rise, gains, data, y
     y = data[y_at:y_at + m]
     u_applied = data[u_applied_at:u_applied_at + m]
     y_m = rise[0:1, y_m_at:y_m_at + m]
-    noise = _noise(k, y_m, power_sum, inv_snr, draws[k - draws_start])
+    noise = awgn_rows(k, y_m, power_sum, inv_snr, draws[k - draws_start])
     _measure(y, y_m[0], noise[0], data[y_ref_at:y_ref_at + m], y_meas[0], data[e_at:e_at + m])
     rise = _rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], rise_consts, layout)
     suspect = _command(rise[0, u_at:u_at + m], limits[0], limits[1], y, data[alpha_at], data[altitude_at],

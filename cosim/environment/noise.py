@@ -43,11 +43,11 @@ class SensorNoise:
         block, start, _, _ = self.arrays_at(k)
         draws = block[k - start]
         if y_ref.ndim == 2:
-            return _noise(k, y_ref, self._power_sum, self._inv_snr, draws)
-        return _noise(k, y_ref.reshape(1, 4), self._power_sum, self._inv_snr, draws)[0]
+            return awgn_rows(k, y_ref, self._power_sum, self._inv_snr, draws)
+        return awgn_rows(k, y_ref.reshape(1, 4), self._power_sum, self._inv_snr, draws)[0]
 
     def arrays_at(self, k: int) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
-        """What `_noise` reads from tick `k` on: the block of standard normals holding tick k's (drawn now
+        """What `awgn_rows` reads from tick `k` on: the block of standard normals holding tick k's (drawn now
         if need be; (BLOCK_TICKS, N, 4), valid for ticks start .. start + BLOCK_TICKS - 1), its first tick
         `start`, the running power sums (N, 4, updated in place) and 10^(-snr/10) (N, 4)."""
         if k - self._block_start >= BLOCK_TICKS:
@@ -61,7 +61,7 @@ class SensorNoise:
 
 
 @jit
-def _noise(k, y_ref, power_sum, inv_snr, draws):
+def awgn_rows(k, y_ref, power_sum, inv_snr, draws):
     """The module docstring's noise, slot by slot, updating the running power sums in place."""
     out = np.empty(power_sum.shape)
     for i in range(power_sum.shape[0]):
