@@ -104,6 +104,33 @@ class SineExcitation:
         return w * rate + dw * (self._offset + self._amplitude * math.sin(self.omega_rps * t_s))
 
 
+    def rows_args(self) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """(offset, amplitude, omega_rps, fade_in_s): what `sine_rows` takes for this excitation."""
+        return self._offset, self._amplitude, self.omega_rps, self.fade_in_s
+
+
+def sine_rows(offset, amplitude, omega_rps, fade_in_s, k0, n, dt_s, out):
+    """`SineExcitation.u` and `u_rate` at t = (k0 + i) dt_s for i < n, into out[i, 0] and out[i, 1] ((>= n, 2,
+    m)), written out slot by slot with `math`'s functions, so that a compiler (`cosim.blocks`) can build it
+    and it gives the methods' very numbers."""
+    m = offset.shape[0]
+    for i in range(n):
+        t = (k0 + i) * dt_s
+        phase = omega_rps * t
+        s, c = math.sin(phase), math.cos(phase)
+        fading = not (t >= fade_in_s or fade_in_s == 0.0)
+        w, dw = 1.0, 0.0
+        if fading:
+            a = math.pi / fade_in_s
+            w, dw = 0.5 * (1.0 - math.cos(a * t)), 0.5 * a * math.sin(a * t)
+        for j in range(m):
+            full = offset[j] + amplitude[j] * s
+            rate = amplitude[j] * omega_rps * c
+            if fading:
+                full, rate = w * full, w * rate + dw * full
+            out[i, 0, j], out[i, 1, j] = full, rate
+
+
 PAPER_EXCITATION = SineExcitation(offset=(0.0, PAPER_U_M_AMPLITUDE, 0.0, 0.0),
                                   amplitude=(PAPER_U_M_AMPLITUDE, 0.0, PAPER_U_M_AMPLITUDE, PAPER_U_M_AMPLITUDE),
                                   omega_rps=1.0)

@@ -7,8 +7,13 @@ loop's tick and writes each tick into the recorder's preallocated rows, so the t
 one the tick-by-tick loop records (tested):
 - the controller's part of a tick (the noise, the measurement, the RISE kernel, the clip and screen, the
   telemetry, the recorder's row) is one compiled call, `_control`;
-- on the JSBSim stand-in each tick is flown alone: the plant is sampled, set and stepped from Python
-  (JSBSim's own calls) around `_control`;
+- on the JSBSim stand-in a block of ticks is a tight Python loop around JSBSim's own calls (`_Workspace.fly`):
+  per tick the raw readings are packed into one array, one compiled call (`_jsbsim_tick`: the plant's
+  telemetry, `_control`, JSBSim's normalised commands) does the rest, then the four commands are written
+  and JSBSim steps (in the gust's wind through the loop's own `_step_plant`, in a block of the gust's
+  ticks). What a tick reads and changes lives in one workspace array (`_Workspace`), filled from the
+  loop's state before the block and handed back after it, so the call takes few arguments (each costs
+  about 0.1 us at every call);
 - on the paper plant whole blocks of ticks are one compiled call (`_fly_block`: the plant's telemetry,
   `_control`, the plant's steps, tick after tick).
 
@@ -17,39 +22,42 @@ Ticks are fused (`FusedFlight.block_end`) only when all of this holds, else the 
 - the controller is the paper's law alone (`FlightController` with no outer loop and no airspeed
   filter), by its compiled kernel;
 - no gain change or reposition is pending;
-- on the paper plant: the block's ticks are calm, all before the gust's first tick or all after it has
-  passed (the gust's ticks fly one by one), the block stays within one block of the noise's draws, and it
-  holds at most `BLOCK_TICKS` ticks, so a Ctrl-C is seen within about a millisecond.
+- the block's ticks are calm, all before the gust's first tick or all after it has passed, or on JSBSim all
+  the gust's (a block that ends when the gust has passed; the first tick, which sends the calm, is a block
+  of its own); on the paper plant the gust's ticks fly one by one;
+- the block stays within one block of the noise's draws, and it holds at most `BLOCK_TICKS` ticks (on the
+  paper plant a Ctrl-C is seen between blocks, within about a millisecond).
 
 A block (or a tick) stops after a tick that the screen finds suspect (`cosim.tick_ops.clip_and_screen`), with that tick
 recorded and its plant steps not taken: the loop then asks `divergence_reason`, as after any tick.
-The reference input u_m(t_{k+1}) of each tick is evaluated in Python before the block, by the reference
-model's own functions.
+The reference input u_m(t_{k+1}) and its rate of each tick are evaluated before the block
+(`cosim.tick_ops.ReferenceRows`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from controller import kernel
 from controller.guided import FlightController, FlightState
 from cosim.aircraft import ALPHA_LIMIT_RAD
+from cosim.tick_ops import BLOCK_TICKS, ReferenceRows, rise_step
 from cosim.tick_ops import command as _command
 from cosim.tick_ops import measure as _measure
 from cosim.compiled import jit, numba
 from cosim.environment.noise import awgn_rows
 from cosim.observer import PLANT_FIELDS, TICK_SLICES, Tick
+from cosim.errors import SimulationError
 from cosim.plants import paper
+from cosim.plants.jsbsim_plant import commands_norm_into, telemetry
 from cosim.recorder import Recorder
 
-BLOCK_TICKS = 256
-"""The most ticks one compiled call flies (a quarter of a second at 1 kHz)."""
 _TICK_FIELDS = ("t_s", "alpha_rad", "altitude_m", "K", "beta", "phi_norm", "y", "y_ref", "e", "u_cmd", "u_applied")
 _RISE_SLOTS = ("y_m", "u_last", "K", "beta", "phi_norm")
 """The starts that `_control` reads from `at`: these fields of `Tick.data`, then these slots of a RISE state row."""
 _LAT, _LON, _NORTH, _EAST = (TICK_SLICES[name].start for name in ("lat_deg", "lon_deg", "position_ned_m",
                                                                   "position_ned_m"))
 _EAST += 1
+_Y_MEAS, _AIRSPEED = TICK_SLICES["y_meas"].start, TICK_SLICES["airspeed_mps"].start
 
 
 class FusedFlight:
@@ -66,10 +74,15 @@ class FusedFlight:
         at = np.array([TICK_SLICES[name].start for name in _TICK_FIELDS] + [starts[name] for name in _RISE_SLOTS],
                       dtype=np.int64)
         self._tick = tick
-        self._reference = np.zeros((BLOCK_TICKS, 2, rise.m))  # per tick u_m and du_m/dt at t_{k+1}
         draws, _, power_sum, inv_snr = loop.noise.arrays_at(0)
+        limits = np.array([self.plant.u_min, self.plant.u_max])
+        self._jsbsim = None if self.blocks else _Workspace(self.plant, rise, loop.state.rise, tick, power_sum, inv_snr,
+                                                           limits, at, loop.control_dt_s, loop.ratio)
+        self._reference = ReferenceRows(rise.reference, rise.dt_s,
+                                        None if self._jsbsim is None else self._jsbsim.reference)
+        """Per tick of a block u_m and du_m/dt at t_{k+1}."""
         self._control = (tick.data, tick.y_meas.reshape(1, -1), tick.saturated, draws, power_sum, inv_snr,
-                         self._reference, consts, layout, np.array([self.plant.u_min, self.plant.u_max]), at)
+                         self._reference.rows, consts, layout, limits, at)
         """The arguments of `_control` that stay one and the same array through the flight."""
         self._plant_block = tick.data[PLANT_FIELDS].reshape(1, -1)
         self._calm_until = loop.gust.first_tick(loop.ratio)
@@ -90,13 +103,15 @@ class FusedFlight:
         loop = self.loop
         if loop.gains.pending or loop.tasks.pending:
             return k
-        if not self.blocks:
-            return k + 1
         end = min(loop.n_ticks, k + BLOCK_TICKS)
         if not loop.gust.finished:
-            if k >= self._calm_until:
-                return k
-            end = min(end, self._calm_until)
+            if k >= self._calm_until:  # the gust's ticks: on JSBSim a block in the gust, to its end at most
+                if self.blocks:
+                    return k
+            elif k == 0 and not self.blocks:
+                end = 1  # on JSBSim the first tick sends the calm
+            else:
+                end = min(end, self._calm_until)
         draws, start, _, _ = loop.noise.arrays_at(k)
         return min(end, start + draws.shape[0])
 
@@ -104,38 +119,118 @@ class FusedFlight:
         """Fly ticks k .. end - 1 (at most; `block_end`). Returns how many were flown and whether the last was
         suspect (recorded, its plant steps not taken)."""
         loop, rise, plant, tick = self.loop, self.rise, self.plant, self._tick
-        state = loop.state
-        rise_state = state.rise
-        u_m, u_m_rate, dt_s, reference = rise.reference.u_m, rise.reference.u_m_rate, rise.dt_s, self._reference
-        for i in range(end - k):
-            t = (rise_state.k + 1 + i) * dt_s
-            reference[i] = u_m(t), u_m_rate(t)
+        rise_state = loop.state.rise
+        self._reference.fill(rise_state.k + 1, end - k)
         _, draws_start, _, _ = loop.noise.arrays_at(k)  # draws the next block of normals, in place, when due
-        loop.show_gust(tick)  # the gust changes only in the plant's steps
         rows, saturated_rows, row0 = self.recorder.arrays()
+        if not self.blocks:
+            work = self._jsbsim
+            work.load(rise_state.data, rise.gains_rows(rise_state), row0, draws_start)
+            loop.show_gust(work.data)  # the gust changes only in the plant's steps
+            calm = loop.gust.finished or 0 < k < self._calm_until
+            try:
+                return work.fly(k, end, rows, saturated_rows, self._control[3], None if calm else loop)
+            finally:  # after a Ctrl-C too: the ticks recorded so far stay recorded
+                self._end_block(k, rise_state, work.unload(saturated_rows), work.rows_written)
+        loop.show_gust(tick.data)  # the gust changes only in the plant's steps
         control = (rows, saturated_rows, row0, draws_start, rise_state.data, rise.gains_rows(rise_state),
                    *self._control)
-        if self.blocks:
-            flown, suspect, data = _fly_block(k, end, loop.ratio, loop.control_dt_s, self._plant_block,
-                                              *plant.compiled_arguments(), *control)
-        else:
-            tick.data[self._control[-1][0]] = k * loop.control_dt_s
-            plant.sample(tick)
-            suspect, data = _control(k, 0, *control)
-            flown = 1
-        self.recorder.wrote(flown)
-        loop.state = FlightState(rise.state_after(rise_state, data, flown), None, None,
-                                 float(tick.y_meas[1]) + loop.controller.airspeed_datum_mps)
-        tick.k = k + flown - 1
-        if self.blocks:
-            block = rows[row0:row0 + flown]
-            block[:, _LAT], block[:, _LON] = plant.frame.geodetic(block[:, _NORTH], block[:, _EAST])
-            tick.data[_LAT], tick.data[_LON] = block[-1, _LAT], block[-1, _LON]
-        else:
-            plant.set_input(tick.u_applied)
-            if not suspect:
-                loop._step_plant(k, tick.airspeed_mps)
+        flown, suspect, data = _fly_block(k, end, loop.ratio, loop.control_dt_s, self._plant_block,
+                                          *plant.compiled_arguments(), *control)
+        block = rows[row0:row0 + flown]
+        block[:, _LAT], block[:, _LON] = plant.frame.geodetic(block[:, _NORTH], block[:, _EAST])
+        tick.data[_LAT], tick.data[_LON] = block[-1, _LAT], block[-1, _LON]
+        self._end_block(k, rise_state, data, flown)
         return flown, suspect
+
+    def _end_block(self, k: int, rise_state, data: np.ndarray, flown: int) -> None:
+        """The recorder's count, the loop's state and the tick's number after `flown` ticks from tick `k`."""
+        loop = self.loop
+        self.recorder.wrote(flown)
+        loop.state = FlightState(self.rise.state_after(rise_state, data, flown), None, None,
+                                 float(self._tick.y_meas[1]) + loop.controller.airspeed_datum_mps)
+        self._tick.k = k + flown - 1
+
+
+class _Workspace:
+    """What a block of fused JSBSim ticks reads and changes, in one float array `ws` (module docstring), with
+    its layout and the block's two ints in one int array `fi`. `load` fills it from the loop's state before
+    a block, `unload` hands it back."""
+
+    _SLOTS = ("raw", "data", "rise", "gains", "power_sum", "commands", "reference",
+              "telemetry", "trim_u_si", "limits", "inv_snr", "dt", "rise_consts")  # from `telemetry` on: fixed
+
+    def __init__(self, plant, rise, rise_state, tick: Tick, power_sum, inv_snr, limits, at, control_dt_s: float,
+                 ratio: int) -> None:
+        consts, layout, _ = rise.kernel_arguments()
+        self.plant, self.tick, self.power_sum, self._steps = plant, tick, power_sum, range(ratio)
+        fixed = (plant.telemetry_consts, plant.trim.u_si, limits, inv_snr, control_dt_s, consts)
+        sizes = (plant.raw.size, tick.data.size, rise_state.data.size, rise.gains_rows(rise_state).size,
+                 power_sum.size, 4, BLOCK_TICKS * 2 * rise.m, *(np.size(f) for f in fixed))
+        starts = np.cumsum((0, *sizes))
+        self.ws = np.zeros(starts[-1])
+        # ints: row0, draws_start, the slots' starts (and the end), `at`, the kernel's layout
+        self.fi = np.concatenate(([0, 0], starts, at, layout)).astype(np.int64)
+        self._views = {name: self.ws[starts[i]:starts[i + 1]] for i, name in enumerate(self._SLOTS)}
+        for name, value in zip(self._SLOTS[-len(fixed):], fixed):
+            self._views[name][:] = np.ravel(value)
+        self.data = self._views["data"]
+        """The tick's data while a block flies."""
+        self.reference = self._views["reference"].reshape(BLOCK_TICKS, 2, rise.m)
+        """Where the block's u_m and du_m/dt at t_{k+1} go, one row per tick."""
+        self.rows_written = 0
+
+    def load(self, rise_data: np.ndarray, gains: np.ndarray, row0: int, draws_start: int) -> None:
+        v = self._views
+        v["data"][:] = self.tick.data
+        v["rise"][:] = rise_data.ravel()
+        v["gains"][:] = gains.ravel()
+        v["power_sum"][:] = self.power_sum.ravel()
+        self.fi[0], self.fi[1] = row0, draws_start
+        self.rows_written = 0
+
+    def unload(self, saturated_rows: np.ndarray) -> np.ndarray:
+        """Hand the block's end back (the tick's data and saturation flags, the noise's power sums); returns
+        the RISE state array."""
+        v = self._views
+        self.tick.data[:] = v["data"]
+        if self.rows_written:
+            self.tick.saturated[:] = saturated_rows[self.fi[0] + self.rows_written - 1]
+        self.power_sum[:] = v["power_sum"].reshape(self.power_sum.shape)
+        return v["rise"].reshape(1, -1).copy()
+
+    def fly(self, k0: int, k1: int, rows, saturated_rows, draws, gust_loop=None) -> tuple[int, bool]:
+        """Ticks k0 .. k1 - 1 (module docstring); `rows_written` counts the ticks recorded so far. With
+        `gust_loop` (the `Loop`) the ticks meet its gust (or send the calm, at tick 0): each shows the gust
+        and the loop's `_step_plant` steps it in the wind, and the block stops after the tick whose steps
+        saw the gust pass. Returns (ticks flown, the last was suspect: recorded, commanded, its steps not
+        taken)."""
+        plant, data = self.plant, self.data
+        ws, fi, pack, readers, commands = self.ws, self.fi, plant.pack_raw, plant.readers, self._views["commands"]
+        w0, w1, w2, w3 = plant.fdm.command_writers
+        run, steps = plant.fdm.raw_step, self._steps
+        for k in range(k0, k1):
+            pack(ws, 0, *[read() for read in readers])
+            if gust_loop is not None:
+                gust_loop.show_gust(data)
+            suspect = _jsbsim_tick(k, k - k0, ws, fi, rows, saturated_rows, draws)
+            self.rows_written += 1
+            c0, c1, c2, c3 = commands.tolist()
+            w0(c0)
+            w1(c1)
+            w2(c2)
+            w3(c3)
+            if suspect:
+                return k - k0 + 1, True
+            if gust_loop is None:
+                for _ in steps:
+                    if not run():
+                        raise SimulationError("JSBSim stopped")
+            else:
+                gust_loop._step_plant(k, float(data[_AIRSPEED]))
+                if gust_loop.gust.finished:
+                    return k - k0 + 1, False
+        return k1 - k0, False
 
 
 @jit
@@ -155,7 +250,7 @@ def _control(k, j, rows, saturated_rows, row0, draws_start, rise, gains, data, y
     y_m = rise[0:1, y_m_at:y_m_at + m]
     noise = awgn_rows(k, y_m, power_sum, inv_snr, draws[k - draws_start])
     _measure(y, y_m[0], noise[0], data[y_ref_at:y_ref_at + m], y_meas[0], data[e_at:e_at + m])
-    rise = _rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], rise_consts, layout)
+    rise = rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], rise_consts, layout)
     suspect = _command(rise[0, u_at:u_at + m], limits[0], limits[1], y, data[alpha_at], data[altitude_at],
                        ALPHA_LIMIT_RAD, data[u_cmd_at:u_cmd_at + m], u_applied, saturated)
     for i in range(m):
@@ -190,4 +285,27 @@ def _fly_block(k0, k1, ratio, control_dt_s, plant_block, x, u_plant, w_down, pla
     return k1 - k0, False, rise
 
 
-_rise_step = jit(kernel._batched_step)
+@jit
+def _jsbsim_tick(k, j, ws, fi, rows, saturated_rows, draws):
+    """Tick k, the j-th of its block, on JSBSim (`_Workspace`: `ws` the floats, `fi` the ints): the plant's
+    telemetry from the raw readings, the time, `_control` (the saturation flags straight into the recorder's
+    row), JSBSim's four normalised commands into their slot. Returns whether the tick is suspect."""
+    w = fi[2:16]
+    at = fi[16:32]
+    layout = fi[32:]
+    m = saturated_rows.shape[1]
+    data = ws[w[1]:w[2]]
+    rise = ws[w[2]:w[3]].reshape((1, w[3] - w[2]))
+    reference = ws[w[6]:w[7]].reshape(((w[7] - w[6]) // (2 * m), 2, m))
+    telemetry(ws[w[0]:w[1]], ws[w[7]:w[8]], data)
+    data[at[0]] = k * ws[w[11]]
+    saturated = saturated_rows[fi[0] + j]
+    suspect, new = _control(k, j, rows, saturated_rows, fi[0], fi[1], rise, ws[w[3]:w[4]].reshape((1, w[4] - w[3])),
+                            data, data[_Y_MEAS:_Y_MEAS + m].reshape((1, m)), saturated, draws,
+                            ws[w[4]:w[5]].reshape((1, m)), ws[w[10]:w[11]].reshape((1, m)), reference,
+                            ws[w[12]:w[13]], layout, ws[w[9]:w[10]].reshape((2, m)), at)
+    rise[:] = new
+    commands_norm_into(data[at[10]:at[10] + m], ws[w[8]:w[9]], ws[w[5]:w[6]])
+    return suspect
+
+

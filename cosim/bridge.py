@@ -42,6 +42,7 @@ from cosim.plants.base import Plant
 from cosim.tasks import TaskRequests
 from cosim.tick_ops import command, measure
 
+_GUST_NED = TICK_SLICES["gust_ned_mps"]
 _T_S, _PHI_NORM, _GUST_MPS, _ALPHA, _ALTITUDE, _ROLL, _PITCH, _YAW = (TICK_SLICES[name].start for name in (
     "t_s", "phi_norm", "gust_mps", "alpha_rad", "altitude_m", "roll_rad", "pitch_rad", "yaw_rad"))
 _POSITION, _VELOCITY = TICK_SLICES["position_ned_m"], TICK_SLICES["velocity_ned_mps"]
@@ -182,16 +183,16 @@ class Loop:
         tick.beta[:] = shown.beta
         tick.data[_PHI_NORM] = shown.phi_norm
         tick.guidance[:] = shown.guidance
-        self.show_gust(tick)
+        self.show_gust(tick.data)
         for obs in self.observers:
             obs.on_tick(tick)
 
-    def show_gust(self, tick: Tick) -> None:
-        """The gust now into the tick; the tick's arrays keep the last gust, so only a change is written."""
+    def show_gust(self, data: np.ndarray) -> None:
+        """The gust now into a tick's `data`, which keeps the last gust, so only a change is written."""
         speed = self.gust.speed_mps
-        if speed != tick.data[_GUST_MPS]:
-            tick.data[_GUST_MPS] = speed
-            np.multiply(self.gust.unit_ned, speed, out=tick.gust_ned_mps)
+        if speed != data[_GUST_MPS]:
+            data[_GUST_MPS] = speed
+            np.multiply(self.gust.unit_ned, speed, out=data[_GUST_NED])
 
     def _step_plant(self, k: int, airspeed_mps: float) -> None:
         step, gust = self.plant.step, self.gust

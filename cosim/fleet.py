@@ -11,7 +11,10 @@ turn than the cache holds makes every step slower (measured: see `JSBSIM_GROUP`)
 Per tick, for every flight still flying: the plant is read, the noise added, the batch controller steps,
 its commands are clipped and applied, the figures are accumulated (`cosim.analysis.metrics.FleetMetrics`),
 and the plant takes its `ratio` steps with its own gust wind. Each step is the single-flight loop's
-(`cosim.bridge.Loop`), in its order, so a flight of a fleet is bit for bit the flight flown alone.
+(`cosim.bridge.Loop`), in its order, so a flight of a fleet is bit for bit the flight flown alone (with the
+compiled kernel). The controller's part of the tick, for the whole group, is one compiled call
+(`_CompiledLaw`), or the controller's own step where the kernel is not in use (`_ReferenceLaw`); on JSBSim
+what remains per flight is four property writes, the steps and six property reads.
 
 A flight that diverges (`cosim.bridge.divergence_reason`) stops alone at that tick: its figures so far
 are kept and the others fly on; its row in the batch controller is still stepped (with its last outputs),
@@ -21,6 +24,7 @@ kept only for the flights named in `traces`.
 
 from __future__ import annotations
 
+import struct
 import time
 from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
@@ -28,18 +32,18 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from cosim.aircraft import ALPHA_LIMIT_RAD, load_linear_model, start_point
-from cosim.analysis.metrics import FleetMetrics
+from cosim.analysis.metrics import FleetMetrics, update_figures
+from cosim.compiled import jit
 from cosim.bridge import divergence_reason, steps_in_wind
 from cosim.config import FlightConfig
 from cosim.environment.gust import GustTracker
-from cosim.environment.noise import SensorNoise
+from cosim.environment.noise import SensorNoise, awgn_rows
 from cosim.errors import SettingError, SimulationError
 from cosim.flight import build_controller, build_plant, controller_gains
 from cosim.observer import PLANT_FIELDS, TICK_SLICES, Outcome, RunInfo, Tick
 from cosim.plants.paper import PaperFleet
 from cosim.recorder import Recorder, Recording
-from cosim.tick_ops import clip_and_screen_rows
-from cosim.units import paper_to_si
+from cosim.tick_ops import ReferenceRows, clip_and_screen_rows, measure, rise_step
 
 SHARED = ("plant", "aircraft", "control_rate_hz", "fdm_rate_hz", "controller", "effective_anti_windup")
 """Settings every flight of a fleet must share: one plant model, one clock, one control law."""
@@ -120,17 +124,15 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
     shared = (planes.u_min == planes.u_min[0]).all() and (planes.u_max == planes.u_max[0]).all()
     limits = (planes.u_min[0], planes.u_max[0]) if shared else (planes.u_min, planes.u_max)  # one row when one
     controller = build_controller(first, model, *limits)
-    state = controller.initial_state(planes.y.copy(), tuple(c.gains for c in configs))
-    noise = SensorNoise(np.array([c.snr_db for c in configs]), [c.seed for c in configs])
-    metrics = FleetMetrics(configs)
+    law = (_CompiledLaw if controller.implementation == "compiled" else _ReferenceLaw)(
+        controller, controller.initial_state(planes.y.copy(), tuple(c.gains for c in configs)),
+        SensorNoise(np.array([c.snr_db for c in configs]), [c.seed for c in configs]), FleetMetrics(configs), planes)
     n_ticks = [c.n_ticks for c in configs]
     flying = np.ones(n, dtype=bool)
     still = list(range(n))  # the flying flights, for the loops in Python
     outcomes: list[Outcome | None] = [None] * n
     traced = _Traces(traces, configs, planes, model)
     gust_mps = np.zeros(n)
-    u_applied, saturated = np.zeros((n, 4)), np.zeros((n, 4), dtype=bool)
-    suspect = np.zeros(n, dtype=bool)
     ending: dict[int, list[int]] = {}
     for i, ticks in enumerate(n_ticks):
         ending.setdefault(ticks, []).append(i)
@@ -142,22 +144,16 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
         traced.stop(i)
 
     dt = first.control_dt_s
+    u, u_applied = law.u_cmd, law.u_applied
     wall0 = time.perf_counter()
     with np.errstate(all="ignore"):  # a diverged flight's row may hold inf or NaN until the others land
         for k in range(max(n_ticks)):
-            y = planes.y
-            y_ref = controller.reference_output(state)
-            y_meas = y + noise.sample(k, y_ref)
-            e = y - y_ref
-            u, state = controller.step(state, y_meas)
-            n_suspect = clip_and_screen_rows(u, planes.u_min, planes.u_max, y, planes.alpha_rad, planes.altitude_m,
-                                             flying, ALPHA_LIMIT_RAD, u_applied, saturated, suspect)
-            metrics.update(k, e, u_applied, saturated, gust_mps, flying)
+            n_suspect = law.tick(k, flying, gust_mps)
             if traced.rows:
-                traced.record(k, k * dt, y_meas, y_ref, e, u, u_applied, saturated, controller.telemetry(state),
-                              gusts)
-            for i in np.flatnonzero(suspect).tolist() if n_suspect else ():
-                why = divergence_reason(y[i].tolist() + u[i].tolist(), float(planes.alpha_rad[i]),
+                traced.record(k, k * dt, law.y_meas, law.y_ref, law.e, u, u_applied, law.saturated,
+                              controller.telemetry(law.state(k + 1)), gusts)
+            for i in np.flatnonzero(law.suspect).tolist() if n_suspect else ():
+                why = divergence_reason(planes.y[i].tolist() + u[i].tolist(), float(planes.alpha_rad[i]),
                                         float(planes.altitude_m[i]))
                 if why:
                     stop(i, Outcome("diverged", f"diverged at t = {k * dt:.3f} s: {why}", k + 1))
@@ -171,8 +167,91 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
                 progress(k)
     wall_s = time.perf_counter() - wall0
     recordings = traced.finish(outcomes)
-    return [FleetFlight(c, o, metrics.summary(i, c, o, wall_s), recordings.get(i))
+    return [FleetFlight(c, o, law.metrics.summary(i, c, o, wall_s), recordings.get(i))
             for i, (c, o) in enumerate(zip(configs, outcomes))], wall_s
+
+
+class _ReferenceLaw:
+    """The controller's part of a fleet's tick, for every flight (rows): the noise, the measurement, the law's
+    step, the clip and screen, the figures. This one calls the controller's own step (the reference, when
+    the compiled kernel is not in use); `_CompiledLaw` is the same tick as one compiled call. `planes` holds
+    the tick's `y` (N, 4), `alpha_rad` and `altitude_m` (N,); the tick's outputs are the arrays below."""
+
+    def __init__(self, controller, state, noise: SensorNoise, metrics: FleetMetrics, planes) -> None:
+        self.controller, self._state, self.noise, self.metrics, self.planes = controller, state, noise, metrics, planes
+        n = planes.y.shape[0]
+        self.y_ref, self.y_meas, self.e, self.u_cmd, self.u_applied = (np.zeros((n, 4)) for _ in range(5))
+        self.saturated, self.suspect = np.zeros((n, 4), dtype=bool), np.zeros(n, dtype=bool)
+
+    def state(self, k: int):
+        """The law's state at tick `k` (the tick after the last one flown)."""
+        return self._state
+
+    def tick(self, k: int, flying: np.ndarray, gust_mps: np.ndarray) -> int:
+        """Tick k of the flights `flying`; `gust_mps` the gusts' magnitudes after the last steps. Returns
+        how many flights are suspect (`clip_and_screen_rows`)."""
+        p, controller = self.planes, self.controller
+        self.y_ref[:] = controller.reference_output(self._state)
+        self.y_meas[:] = p.y + self.noise.sample(k, self.y_ref)
+        self.e[:] = p.y - self.y_ref
+        self.u_cmd[:], self._state = controller.step(self._state, self.y_meas)
+        n_suspect = clip_and_screen_rows(self.u_cmd, p.u_min, p.u_max, p.y, p.alpha_rad, p.altitude_m, flying,
+                                         ALPHA_LIMIT_RAD, self.u_applied, self.saturated, self.suspect)
+        self.metrics.update(k, self.e, self.u_applied, self.saturated, gust_mps, flying)
+        return n_suspect
+
+
+class _CompiledLaw(_ReferenceLaw):
+    """`_ReferenceLaw`'s tick as one compiled call (`_law_tick`), the law's state kept in one array that the
+    call updates in place, and the reference input evaluated a block of ticks ahead (`ReferenceRows`)."""
+
+    def __init__(self, controller, state, noise: SensorNoise, metrics: FleetMetrics, planes) -> None:
+        super().__init__(controller, state, noise, metrics, planes)
+        self._first = state
+        self._rise = self._first.data.copy()
+        self._gains = controller.gains_rows(self._first)
+        self._consts, self._layout, starts = controller.kernel_arguments()
+        self._slots = np.array([starts["y_m"], starts["u_last"]], dtype=np.int64)
+        self._reference = ReferenceRows(controller.reference, controller.dt_s)
+        self._dt = metrics.dt_s
+
+    def state(self, k: int):
+        return self.controller.state_after(self._first, self._rise.copy(), k)
+
+    def tick(self, k: int, flying: np.ndarray, gust_mps: np.ndarray) -> int:
+        p = self.planes
+        rows, j = self._reference.at(k + 1)
+        draws, start, power_sum, inv_snr = self.noise.arrays_at(k)
+        return _law_tick(k, j, p.y, p.alpha_rad, p.altitude_m, flying, self._rise, self._gains, rows, self._consts,
+                         self._layout, self._slots, power_sum, inv_snr, draws[k - start], p.u_min, p.u_max,
+                         self.y_ref, self.y_meas, self.e, self.u_cmd, self.u_applied, self.saturated, self.suspect,
+                         self._dt, gust_mps, *self.metrics.compiled_arguments())
+
+
+@jit
+def _law_tick(k, j, y, alpha_rad, altitude_m, flying, rise, gains, reference, consts, layout, slots, power_sum,
+              inv_snr, draws, u_min, u_max, y_ref, y_meas, e, u_cmd, u_applied, saturated, suspect, dt, gust_mps,
+              bounds, sums, counts):
+    """`_ReferenceLaw.tick` for rows of flights, with the compiled kernel: `rise` (N, width) the law's states,
+    updated in place; `reference[j]` u_m and du_m/dt at t_{k+1}; `slots` the starts of y_m and u_last in a
+    state row. Returns how many flights are suspect."""
+    m = y.shape[1]
+    y_m_at, u_at = slots[0], slots[1]
+    for i in range(y.shape[0]):
+        for c in range(m):
+            y_ref[i, c] = rise[i, y_m_at + c]
+    noise = awgn_rows(k, y_ref, power_sum, inv_snr, draws)
+    for i in range(y.shape[0]):
+        measure(y[i], y_ref[i], noise[i], y_ref[i], y_meas[i], e[i])
+    new = rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], consts, layout)
+    rise[:] = new
+    for i in range(y.shape[0]):
+        for c in range(m):
+            u_cmd[i, c] = new[i, u_at + c]
+    n_suspect = clip_and_screen_rows(u_cmd, u_min, u_max, y, alpha_rad, altitude_m, flying, ALPHA_LIMIT_RAD,
+                                     u_applied, saturated, suspect)
+    update_figures(k, dt, e, u_applied, saturated, gust_mps, flying, bounds, sums, counts)
+    return n_suspect
 
 
 class _PaperFleet:
@@ -234,36 +313,44 @@ class _JSBSimFleet:
     loop over the flights talks to JSBSim through the property nodes' own getters and setters."""
 
     def __init__(self, configs: Sequence[FlightConfig], model, gusts: list[GustTracker]) -> None:
-        from cosim.plants import fdm  # JSBSim is loaded only for JSBSim fleets
+        from cosim.plants import jsbsim_plant  # JSBSim is loaded only for JSBSim fleets
 
-        self._controls_norm, self._flight_state_si = fdm.controls_norm, fdm.flight_state_si
+        self._commands_norm_rows, self._outputs_rows = jsbsim_plant.commands_norm_rows, jsbsim_plant.outputs_rows
         self.plants = [build_plant(c, model) for c in configs]
         first = self.plants[0]
+        n = len(self.plants)
         self.dt_s, self.ratio = first.dt_s, configs[0].ratio
         self.u_min = np.array([p.u_min for p in self.plants])
         self.u_max = np.array([p.u_max for p in self.plants])
         self._trim_u_si = np.array([p.trim.u_si for p in self.plants])
         self._trim_y = np.array([[0.0, p.trim.airspeed_mps, 0.0, 0.0] for p in self.plants])
-        self._wind_sent = [None] * len(self.plants)
+        self._wind_sent = [None] * n
         fdms = [p.fdm for p in self.plants]
         self._flight = [(f, f.command_writers, f.raw_step, f.flight_state_readers) for f in fdms]
         self._gust_from = [g.first_tick(self.ratio) for g in gusts]
         """Per flight the first tick whose steps may meet its gust (-1: none, or passed)."""
-        self._raw = [value for f in fdms for value in (read() for read in f.flight_state_readers)]
+        self._raw = np.zeros((n, 6))  # the raw flight state, six per flight (`JSBSimFDM.flight_state_readers`)
+        self._pack = struct.Struct("6d").pack_into
+        for i, f in enumerate(fdms):
+            self._pack(self._raw, 48 * i, *(read() for read in f.flight_state_readers))
+        self._state_si = np.zeros((n, 6))  # [q, airspeed, p, r, alpha, altitude] per flight
+        self.airspeed_mps, self.alpha_rad, self.altitude_m = (self._state_si[:, j] for j in (1, 4, 5))
+        self.y = np.zeros((n, 4))
+        self._commands = np.zeros((n, 4))
         self._steps = range(self.ratio)
         self._split()
 
     def _split(self) -> None:
-        s = self._flight_state_si(self._raw)  # [q, airspeed, p, r, alpha, altitude] per flight
-        self.y = s[:, :4] - self._trim_y
-        self.airspeed_mps, self.alpha_rad, self.altitude_m = s[:, 1], s[:, 4], s[:, 5]
+        self._outputs_rows(self._raw, self._trim_y, self._state_si, self.y)
 
     def fly(self, k: int, u_applied: np.ndarray, flying: list[int], gusts: list[GustTracker],
             gust_mps: np.ndarray) -> None:
         """Apply the inputs, take the tick's JSBSim steps and read the new state, flight by flight (those
         `flying`); `gust_mps` gets the gusts' magnitudes after them."""
-        commands = self._controls_norm(self._trim_u_si + paper_to_si(u_applied)).tolist()
-        ratio, raw, sent, steps, gust_from = self.ratio, self._raw, self._wind_sent, self._steps, self._gust_from
+        self._commands_norm_rows(u_applied, self._trim_u_si, self._commands)
+        commands = self._commands.tolist()
+        ratio, raw, sent, steps, gust_from, pack = (self.ratio, self._raw, self._wind_sent, self._steps,
+                                                    self._gust_from, self._pack)
         for i in flying:
             fdm, (w0, w1, w2, w3), run, (r0, r1, r2, r3, r4, r5) = self._flight[i]
             c0, c1, c2, c3 = commands[i]
@@ -283,7 +370,7 @@ class _JSBSimFleet:
                 for _ in steps:
                     if not run():
                         raise SimulationError("JSBSim stopped")
-            raw[6 * i:6 * i + 6] = r0(), r1(), r2(), r3(), r4(), r5()  # the flight state's six, in order
+            pack(raw, 48 * i, r0(), r1(), r2(), r3(), r4(), r5())  # the flight state's six, in order
         self._split()
 
     def telemetry(self, out: np.ndarray, rows: Sequence[int]) -> None:
@@ -296,6 +383,7 @@ class _JSBSimFleet:
     def run_info(self, i: int) -> tuple[str, float, tuple[float, float, float]]:
         p = self.plants[i]
         return p.name, p.dt_s, (p.home_lat_deg, p.home_lon_deg, p.home_alt_m)
+
 
 class _Traces:
     """Recorders of the traced flights, fed `Tick`s built from the fleet's arrays."""

@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 
+from cosim.compiled import jit
+
 EARTH_RADIUS_M = 6_371_000.0
 RAD_PER_DEG = math.pi / 180.0
 DEG_PER_RAD = 180.0 / math.pi
@@ -21,16 +23,27 @@ class LocalFrame:
         self.home_lat_deg, self.home_lon_deg = float(home_lat_deg), float(home_lon_deg)
         self._cos_home = math.cos(self.home_lat_deg * RAD_PER_DEG)
 
+    @property
+    def cos_home(self) -> float:
+        """cos(home latitude), the east scale that `local_ned` takes."""
+        return self._cos_home
+
     def ned(self, lat_deg: float, lon_deg: float, altitude_m: float) -> tuple[float, float, float]:
         """`(north_m, east_m, down_m)` of a point (down = -altitude)."""
-        north = (lat_deg - self.home_lat_deg) * RAD_PER_DEG * EARTH_RADIUS_M
-        east = (lon_deg - self.home_lon_deg) * RAD_PER_DEG * EARTH_RADIUS_M * self._cos_home
-        return north, east, -altitude_m
+        return local_ned(lat_deg, lon_deg, altitude_m, self.home_lat_deg, self.home_lon_deg, self._cos_home)
 
     def geodetic(self, north_m: float, east_m: float) -> tuple[float, float]:
         """`(lat_deg, lon_deg)` of a point `north_m`, `east_m` from home."""
         return (self.home_lat_deg + north_m / EARTH_RADIUS_M * DEG_PER_RAD,
                 self.home_lon_deg + east_m / (EARTH_RADIUS_M * self._cos_home) * DEG_PER_RAD)
+
+
+@jit
+def local_ned(lat_deg, lon_deg, altitude_m, home_lat_deg, home_lon_deg, cos_home):
+    """`LocalFrame.ned` as a compiled function of the frame's numbers (for the plants' compiled telemetry)."""
+    north = (lat_deg - home_lat_deg) * RAD_PER_DEG * EARTH_RADIUS_M
+    east = (lon_deg - home_lon_deg) * RAD_PER_DEG * EARTH_RADIUS_M * cos_home
+    return north, east, -altitude_m
 
 
 def continuous_heading_deg(yaw_rad: np.ndarray, previous_deg: float | None = None) -> np.ndarray:

@@ -2,14 +2,58 @@
 
 Slots: outputs `y`, `y_ref`, `y_meas`, `e` `[q, v, p, r]`; commands `u`, `u_cmd`, `u_applied`, limits `u_min`,
 `u_max` `[elevator_deg, thrust_n, aileron_deg, rudder_deg]` (perturbations from trim); `saturated` per input.
-Each writes into the arrays it is given and allocates nothing.
+Each writes into the arrays it is given and allocates nothing. Also here: the law's kernel as the fused ticks
+call it (`rise_step`) and the reference input evaluated a block of ticks ahead (`ReferenceRows`).
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from controller import kernel
+from controller.reference import ReferenceModel, SineExcitation, sine_rows
 from cosim.compiled import jit
+
+BLOCK_TICKS = 256
+"""The most ticks fused into one block (`cosim.blocks`), and the ticks `ReferenceRows` evaluates at once."""
+
+rise_step = jit(kernel._batched_step)
+"""`controller.kernel`'s step, for compiled callers (the fused ticks, the fleet's law)."""
+_sine_rows = jit(sine_rows)
+
+
+class ReferenceRows:
+    """u_m and du_m/dt of a reference model at ticks to come, `BLOCK_TICKS` at a time, in `rows`
+    (BLOCK_TICKS, 2, m): by the compiled `controller.reference.sine_rows` when the reference input is a
+    `SineExcitation` (the same libm sine as its methods: the same numbers), else by the model's own
+    functions, tick by tick."""
+
+    def __init__(self, reference: ReferenceModel, dt_s: float, rows: np.ndarray | None = None) -> None:
+        self.reference, self.dt_s = reference, dt_s
+        self.rows = np.zeros((BLOCK_TICKS, 2, reference.B_m.shape[1])) if rows is None else rows
+        excitation = getattr(reference.u_m, "__self__", None)
+        self._sine = (excitation.rows_args() if isinstance(excitation, SineExcitation)
+                      and reference.u_m == excitation.u and reference.u_m_rate == excitation.u_rate else None)
+        self._start = -BLOCK_TICKS
+
+    def fill(self, k: int, n: int) -> None:
+        """Rows 0 .. n - 1 for ticks k .. k + n - 1 (t = tick dt_s)."""
+        if self._sine is not None:
+            _sine_rows(*self._sine, k, n, self.dt_s, self.rows)
+        else:
+            u_m, u_m_rate, dt_s = self.reference.u_m, self.reference.u_m_rate, self.dt_s
+            for i in range(n):
+                t = (k + i) * dt_s
+                self.rows[i] = u_m(t), u_m_rate(t)
+        self._start = k
+
+    def at(self, k: int) -> tuple[np.ndarray, int]:
+        """(the rows, the row of tick k), for ticks asked for in increasing order."""
+        if not 0 <= k - self._start < BLOCK_TICKS:
+            self.fill(k, BLOCK_TICKS)
+        return self.rows, k - self._start
 
 
 @jit

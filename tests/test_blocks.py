@@ -13,16 +13,21 @@ from cosim.flight import build_loop, fly
 from cosim.observer import Tick
 from idle_observer import Idle
 
-# 4.5 s: the gust's ticks (from 0.5 s) fly tick by tick between blocks, and the noise draws a second block
+# 4.5 s: the gust's ticks (from 0.5 s to about 1.7 s) fly tick by tick between blocks on the paper plant (in a
+# block of their own on JSBSim, whose 2.5 s flight also flies calm blocks after the gust), and the noise draws a
+# second block
 PAPER = FlightConfig(plant="paper", duration_s=4.5, gust=CosineGust(start_s=0.5),
                      x0=(0.5, 0.01, 0.02, 0.01, 0.01, 0.02, 0.02, 0.01))
 
 
 @pytest.mark.parametrize("config", [PAPER, dataclasses.replace(PAPER, seed=7, gust=None),
                                     dataclasses.replace(PAPER, duration_s=2.0, control_rate_hz=100.0),
-                                    dataclasses.replace(PAPER, plant="jsbsim", duration_s=1.5, x0=(0.0,) * 8,
-                                                        manoeuvre="paper", airspeed_filter_rps=0.0)],
-                         ids=["gust", "calm", "diverging", "jsbsim"])
+                                    dataclasses.replace(PAPER, plant="jsbsim", duration_s=2.5, x0=(0.0,) * 8,
+                                                        manoeuvre="paper", airspeed_filter_rps=0.0),
+                                    dataclasses.replace(PAPER, plant="jsbsim", duration_s=3.0, x0=(0.0,) * 8,
+                                                        manoeuvre="paper", airspeed_filter_rps=0.0,
+                                                        control_rate_hz=100.0)],
+                         ids=["gust", "calm", "diverging", "jsbsim", "jsbsim-diverging"])
 def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config):
     assert FusedFlight.for_loop(build_loop(config, [])[0], Tick()) is not None
     assert FusedFlight.for_loop(build_loop(config, [Idle()])[0], Tick()) is None

@@ -1,9 +1,13 @@
 """The reference model of Eq. (43) and its per-tick propagation."""
 
+import dataclasses
+
 import numpy as np
+import pytest
 import scipy.linalg
 
 from controller.reference import (
+    PAPER_EXCITATION,
     ReferencePropagator,
     expm,
     paper_reference_input,
@@ -11,6 +15,7 @@ from controller.reference import (
     paper_reference_model,
 )
 from cosim.paper_data import C as PAPER_C
+from cosim.tick_ops import BLOCK_TICKS, ReferenceRows
 
 
 def test_paper_reference_eigenvalues():
@@ -60,3 +65,20 @@ def test_propagation_matches_exact_solution():
     exact = (scipy.linalg.expm(aug * n_ticks * dt_s) @ np.r_[np.zeros(8), 0.0, 1.0, 1.0])[:8]
     # Hermite interpolation error of u_m is ~1e-16 per tick; 1e4 ticks of rounding on |x_m| ~ 5 give ~1e-13.
     np.testing.assert_allclose(x, exact, atol=1e-11)
+
+
+@pytest.mark.parametrize("fade_in_s", [0.0, 0.3])
+def test_reference_rows_are_the_excitations_own_numbers(fade_in_s):
+    """The fused ticks' u_m rows (`cosim.tick_ops.ReferenceRows`, the compiled `sine_rows`) are bit for bit
+    the excitation's methods, across the end of a fade-in too; another reference input is evaluated by its
+    own functions."""
+    excitation = dataclasses.replace(PAPER_EXCITATION, fade_in_s=fade_in_s)
+    base = paper_reference_model(PAPER_C)
+    dt_s, k0 = 1e-3, 150
+    for model in (dataclasses.replace(base, u_m=excitation.u, u_m_rate=excitation.u_rate),
+                  dataclasses.replace(base, u_m=lambda t: excitation.u(t) * 2.0,
+                                      u_m_rate=lambda t: excitation.u_rate(t) * 2.0)):
+        rows, j = ReferenceRows(model, dt_s).at(k0)
+        assert j == 0 and rows.shape == (BLOCK_TICKS, 2, 4)
+        expected = np.array([[model.u_m(t), model.u_m_rate(t)] for t in (k0 + np.arange(BLOCK_TICKS)) * dt_s])
+        np.testing.assert_array_equal(rows, expected)

@@ -170,7 +170,7 @@ class FleetMetrics:
     magnitudes (N,) and which flights flew this tick (N,); `summary(i, ...)` is flight i's summary dict, with
     `envelope` None (it judges gain changes made from the ground, and a fleet has no ground station).
     The definitions are those of the module docstring and of `summarize`, tick for tick; the accumulation
-    is one compiled call per tick (`_update`) over packed columns (below).
+    is one compiled call per tick (`update_figures`) over packed columns (below).
     """
 
     def __init__(self, configs: Sequence[FlightConfig]):
@@ -186,7 +186,16 @@ class FleetMetrics:
 
     def update(self, k: int, e: np.ndarray, u_applied: np.ndarray, saturated: np.ndarray, gust_mps: np.ndarray,
                flying: np.ndarray) -> None:
-        _update(k, self._dt, e, u_applied, saturated, gust_mps, flying, SETTLE_BOUNDS, self._sums, self._counts)
+        update_figures(k, self._dt, e, u_applied, saturated, gust_mps, flying, *self.compiled_arguments())
+
+    @property
+    def dt_s(self) -> float:
+        """The controller tick (s)."""
+        return self._dt
+
+    def compiled_arguments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(bounds, sums, counts): the last arguments of `update_figures`, for a compiled caller."""
+        return SETTLE_BOUNDS, self._sums, self._counts
 
     @property
     def ticks(self) -> np.ndarray:
@@ -222,7 +231,7 @@ _TICKS, _SATURATED, _GUST_START, _QUIET_FROM, _SETTLED, _HOLD, _COUNTS_WIDTH = 0
 
 
 @jit
-def _update(k, dt, e, u_applied, saturated, gust_mps, flying, bounds, sums, counts):
+def update_figures(k, dt, e, u_applied, saturated, gust_mps, flying, bounds, sums, counts):
     """One tick of every flight's figures (columns as laid out above)."""
     for i in range(e.shape[0]):
         if not flying[i]:

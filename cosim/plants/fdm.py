@@ -26,6 +26,7 @@ import jsbsim
 import numpy as np
 
 from cosim.aircraft import RESET_NAME, ROOT_DIR, TrimPoint, check_aircraft
+from cosim.compiled import jit
 from cosim.environment.turbulence import TURBULENCE_LEVELS
 from cosim.errors import SettingError, SimulationError
 
@@ -42,7 +43,8 @@ TURB_TYPE_MILSPEC = 3
 _CONTROL_CMDS = ("fcs/elevator-cmd-norm", "fcs/throttle-cmd-norm", "fcs/aileron-cmd-norm", "fcs/rudder-cmd-norm")
 _TRIM_CMDS = ("fcs/pitch-trim-cmd-norm", "fcs/roll-trim-cmd-norm", "fcs/yaw-trim-cmd-norm")
 _CONTROL_POS = ("fcs/elevator-pos-rad", "fcs/throttle-pos-norm", "fcs/left-aileron-pos-rad", "fcs/rudder-pos-rad")
-_CMD_PER_SI = np.array([1.0 / SURFACE_LIMIT_RAD, 1.0 / THRUST_MAX_N, 1.0 / SURFACE_LIMIT_RAD, 1.0 / SURFACE_LIMIT_RAD])
+CMD_PER_SI = np.array([1.0 / SURFACE_LIMIT_RAD, 1.0 / THRUST_MAX_N, 1.0 / SURFACE_LIMIT_RAD, 1.0 / SURFACE_LIMIT_RAD])
+"""JSBSim's normalised command per unit of `u_si` (the FCS gains of the aircraft XML)."""
 _LIN_STATES = ("Vt", "Alpha", "Q", "Theta", "Beta", "P", "R", "Phi")  # FGLinearization names, paper order
 _LIN_INPUTS = ("DeCmd", "ThtlCmd", "DaCmd", "DrCmd")                # FGLinearization names, u_si order
 _RESIDUALS = (
@@ -68,6 +70,7 @@ _SAMPLED = (
     "atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps", "atmosphere/total-wind-down-fps",
     "propulsion/engine/thrust-lbs",
 )
+"""The properties a sample reads (`JSBSimFDM.sampled_readers`), in the order `sampled_si` takes them."""
 _BALLAST_AXES = ((1, 2), (3, 4), (5, 6))
 """Ballast point-mass indices (aircraft XML): 0 at the CG, then one pair each along structural x, y, z."""
 _INERTIA = ("inertia/ixx-slugs_ft2", "inertia/iyy-slugs_ft2", "inertia/izz-slugs_ft2")
@@ -86,16 +89,39 @@ _FLIGHT_STATE = ("velocities/q-rad_sec", "velocities/vt-fps", "velocities/p-rad_
 _FLIGHT_STATE_SI = np.array([1.0, M_PER_FT, 1.0, 1.0, 1.0, M_PER_FT])
 
 
-def flight_state_si(raw: list[float]) -> np.ndarray:
-    """N aircraft's raw flight-state readings (`JSBSimFDM.flight_state_readers`, six per aircraft, one flat
-    list) in SI: (N, 6) `[q_rps, airspeed_mps, p_rps, r_rps, alpha_rad, altitude_m]`."""
-    return np.array(raw).reshape(-1, 6) * _FLIGHT_STATE_SI
+@jit
+def flight_state_rows(raw, out):
+    """N aircraft's raw flight-state readings (`JSBSimFDM.flight_state_readers`, (N, 6)) in SI into `out`
+    (N, 6): `[q_rps, airspeed_mps, p_rps, r_rps, alpha_rad, altitude_m]`."""
+    for i in range(raw.shape[0]):
+        for j in range(6):
+            out[i, j] = raw[i, j] * _FLIGHT_STATE_SI[j]
 
 
 def controls_norm(u_si: np.ndarray) -> np.ndarray:
     """JSBSim's normalised commands for absolute `u_si` (..., 4) `[elevator_rad, thrust_n, aileron_rad,
     rudder_rad]` (the FCS gains of the aircraft XML)."""
-    return u_si * _CMD_PER_SI
+    return u_si * CMD_PER_SI
+
+
+@jit
+def sampled_si(raw, out):
+    """The readings of `_SAMPLED` (JSBSim's units, (23,)) as the SI values of `FdmSample`, in its order, into
+    `out` (22,)."""
+    accel_scale = N_PER_LBF / (raw[18] * KG_PER_SLUG)
+    out[0] = raw[0] * M_PER_FT
+    for i in range(1, 9):
+        out[i] = raw[i]
+    out[9] = raw[9] * M_PER_FT
+    out[10] = raw[10]
+    out[11] = raw[11]
+    for i in range(12, 15):
+        out[i] = raw[i] * M_PER_FT
+    for i in range(15, 18):
+        out[i] = raw[i] * accel_scale
+    for i in range(18, 21):
+        out[i] = raw[i + 1] * M_PER_FT
+    out[21] = raw[22] * N_PER_LBF
 
 
 @contextlib.contextmanager
@@ -206,7 +232,7 @@ class JSBSimFDM:
         a = np.asarray(lin.system_matrix)[np.ix_(xi, xi)]
         b = np.asarray(lin.input_matrix)[np.ix_(xi, ui)]
         a_si = si_per_jsbsim[:, None] * a / si_per_jsbsim[None, :]
-        b_si = si_per_jsbsim[:, None] * b * _CMD_PER_SI[None, :]
+        b_si = si_per_jsbsim[:, None] * b * CMD_PER_SI[None, :]
         return a_si, b_si
 
     def trim(self, airspeed_mps: float = 25.0, altitude_m: float = 60.0) -> TrimPoint:
@@ -343,15 +369,16 @@ class JSBSimFDM:
         if not self._run():
             raise SimulationError("JSBSim stopped")
 
-    def flight_state_si(self) -> np.ndarray:
-        """`[q_rps, airspeed_mps, p_rps, r_rps, alpha_rad, altitude_m]`: what a fleet's loop reads per tick."""
-        return flight_state_si([read() for read in self._read_flight_state])[0]
-
     @property
     def flight_state_readers(self) -> list:
-        """The getters of the raw flight state (JSBSim's units; `flight_state_si` converts rows of them), for
+        """The getters of the raw flight state (JSBSim's units; `flight_state_rows` converts rows of them), for
         a loop that reads many aircraft and converts them at once."""
         return self._read_flight_state
+
+    @property
+    def sampled_readers(self) -> list:
+        """The getters of a sample's raw readings (JSBSim's units; `sampled_si` converts them)."""
+        return self._read_sampled
 
     @property
     def command_writers(self) -> list:
@@ -364,10 +391,7 @@ class JSBSimFDM:
         return self._run
 
     def sample_si(self) -> FdmSample:
-        """The current state as plain SI floats (the loop's fast path)."""
-        (vt, alpha, beta, p, q, r, phi, theta, psi, h, lat, lon, vn, ve, vd, fx, fy, fz, mass,
-         wn, we, wd, thrust) = [read() for read in self._read_sampled]
-        accel_scale = N_PER_LBF / (mass * KG_PER_SLUG)
-        return FdmSample(vt * M_PER_FT, alpha, beta, p, q, r, phi, theta, psi, h * M_PER_FT, lat, lon,
-                         vn * M_PER_FT, ve * M_PER_FT, vd * M_PER_FT, fx * accel_scale, fy * accel_scale,
-                         fz * accel_scale, wn * M_PER_FT, we * M_PER_FT, wd * M_PER_FT, thrust * N_PER_LBF)
+        """The current state as plain SI floats."""
+        out = np.empty(len(FdmSample._fields))
+        sampled_si(np.array([read() for read in self._read_sampled]), out)
+        return FdmSample(*out.tolist())

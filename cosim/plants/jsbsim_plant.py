@@ -3,18 +3,27 @@
 The command sent to JSBSim is `trim.u_si + paper_to_si(u_paper)`; the limits `u_min`/`u_max` are the
 adapter's absolute limits minus the trim, in paper units. Outputs `y = [q, V - V_trim, p, r]` are read at
 the controller rate; all unit conversion to JSBSim's feet and knots stays in `cosim.plants.fdm`.
+
+The per-tick conversions are compiled (`telemetry`, `commands_norm_into`, `commands_norm_rows`,
+`outputs_rows`), so the tick-by-tick loop, its
+fused ticks (`cosim.blocks`) and a fleet (`cosim.fleet`) compute them with the same code.
 """
 
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 
-from cosim.geodesy import LocalFrame
+from cosim.compiled import jit
+from cosim.geodesy import LocalFrame, local_ned
 from cosim.observer import PLANT_FIELDS, Tick
-from cosim.plants.fdm import JSBSimFDM, controls_norm
-from cosim.units import paper_to_si, si_to_paper
+from cosim.plants.fdm import CMD_PER_SI, JSBSimFDM, FdmSample, flight_state_rows, sampled_si
+from cosim.units import PAPER_PER_SI, si_to_paper
+
+_AT = PLANT_FIELDS.start
+_N_SI = len(FdmSample._fields)
 
 
 class JSBSimPlant:
@@ -39,32 +48,85 @@ class JSBSimPlant:
         self.dt_s = self.fdm.dt_s
         self.u_min = si_to_paper(self.fdm.U_MIN_SI - self.trim.u_si)
         self.u_max = si_to_paper(self.fdm.U_MAX_SI - self.trim.u_si)
-        self._sample = s = self.fdm.sample_si()
+        s = self.fdm.sample_si()
         # home: the ground point below the start
         self.home_lat_deg, self.home_lon_deg, self.home_alt_m = s.lat_deg, s.lon_deg, self.fdm.ground_elevation_m()
         self.frame = LocalFrame(s.lat_deg, s.lon_deg)
-        self._thrust_max_n = float(self.fdm.U_MAX_SI[1])
         self.step = self.fdm.step
+        self.readers = self.fdm.sampled_readers
+        """The getters of a sample's raw readings; `pack_raw(raw, 0, *readings)` puts them into `raw`."""
+        self.raw = np.zeros(len(self.readers))
+        self.pack_raw = struct.Struct(f"{len(self.readers)}d").pack_into
+        self.telemetry_consts = np.array([self.trim.airspeed_mps, self.home_lat_deg, self.home_lon_deg,
+                                          self.frame.cos_home, float(self.fdm.U_MAX_SI[1])])
+        """What `telemetry` needs beside the readings: [trim airspeed m/s, home lat deg, home lon deg,
+        cos(home lat), full thrust N]."""
+        self._commands = np.zeros(4)
 
     def commands_norm(self, u_paper: np.ndarray) -> np.ndarray:
-        """JSBSim's normalised commands for the perturbation `u_paper` ((4,) or (N, 4)) from this trim."""
-        return controls_norm(self.trim.u_si + paper_to_si(u_paper))
+        """JSBSim's normalised commands for the perturbation `u_paper` (4,) from this trim."""
+        out = np.empty(4)
+        commands_norm_into(np.asarray(u_paper, dtype=float), self.trim.u_si, out)
+        return out
 
     def set_input(self, u_paper: np.ndarray) -> None:
-        self.fdm.set_commands_norm(self.commands_norm(u_paper).tolist())
+        commands_norm_into(u_paper, self.trim.u_si, self._commands)
+        self.fdm.set_commands_norm(self._commands.tolist())
 
     def set_wind_ned_mps(self, wind_ned_mps: np.ndarray) -> None:
         self.fdm.set_wind_ned_mps(wind_ned_mps)
 
     def outputs(self) -> np.ndarray:
-        s = self._sample
+        s = self.fdm.sample_si()
         return np.array([s.q_rps, s.airspeed_mps - self.trim.airspeed_mps, s.p_rps, s.r_rps])
 
     def sample(self, tick: Tick) -> None:
         """Write the outputs and telemetry into the plant's block of `tick.data` (`PLANT_FIELDS` order)."""
-        s = self._sample = self.fdm.sample_si()
-        north, east, down = self.frame.ned(s.lat_deg, s.lon_deg, s.altitude_m)
-        tick.data[PLANT_FIELDS] = (
-            s.q_rps, s.airspeed_mps - self.trim.airspeed_mps, s.p_rps, s.r_rps, *s[:21],
-            s.thrust_n / self._thrust_max_n, math.hypot(s.v_north_mps, s.v_east_mps), -s.v_down_mps,
-            north, east, down)
+        self.pack_raw(self.raw, 0, *[read() for read in self.readers])
+        telemetry(self.raw, self.telemetry_consts, tick.data)
+
+
+@jit
+def telemetry(raw, consts, data):
+    """The plant's block of a tick's `data` (`PLANT_FIELDS`: outputs, then telemetry) from the raw readings
+    (`JSBSimFDM.sampled_readers`) and `JSBSimPlant.telemetry_consts`."""
+    s = np.empty(_N_SI)
+    sampled_si(raw, s)
+    data[_AT] = s[4]                 # q
+    data[_AT + 1] = s[0] - consts[0]  # airspeed minus trim
+    data[_AT + 2] = s[3]             # p
+    data[_AT + 3] = s[5]             # r
+    for i in range(21):             # airspeed .. wind, `FdmSample` order
+        data[_AT + 4 + i] = s[i]
+    data[_AT + 25] = s[21] / consts[4]
+    data[_AT + 26] = math.hypot(s[12], s[13])
+    data[_AT + 27] = -s[14]
+    north, east, down = local_ned(s[10], s[11], s[9], consts[1], consts[2], consts[3])
+    data[_AT + 28] = north
+    data[_AT + 29] = east
+    data[_AT + 30] = down
+
+
+@jit
+def commands_norm_into(u_paper, trim_u_si, out):
+    """JSBSim's normalised commands `(trim_u_si + u_paper in SI) * CMD_PER_SI` into `out`, slot by slot (4,)."""
+    for j in range(4):
+        out[j] = (trim_u_si[j] + u_paper[j] / PAPER_PER_SI[j]) * CMD_PER_SI[j]
+
+
+@jit
+def commands_norm_rows(u_paper, trim_u_si, out):
+    """`commands_norm_into` for rows of aircraft (N, 4)."""
+    for i in range(u_paper.shape[0]):
+        commands_norm_into(u_paper[i], trim_u_si[i], out[i])
+
+
+@jit
+def outputs_rows(raw, trim_y, state_si, y):
+    """N aircraft's raw flight state (`JSBSimFDM.flight_state_readers`, (N, 6)) in SI into `state_si` (N, 6,
+    `fdm.flight_state_rows`), and their outputs into `y` (N, 4): the first four minus `trim_y` (N, 4),
+    `[0, trim airspeed, 0, 0]`."""
+    flight_state_rows(raw, state_si)
+    for i in range(y.shape[0]):
+        for j in range(4):
+            y[i, j] = state_si[i, j] - trim_y[i, j]
