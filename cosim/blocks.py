@@ -8,7 +8,7 @@ one the tick-by-tick loop records (tested):
 - the controller's part of a tick (the noise, the measurement, the RISE kernel, the clip and screen, the
   telemetry, the recorder's row) is one compiled call, `_control`;
 - on the JSBSim stand-in a block of ticks is a tight Python loop around JSBSim's own calls (`_Workspace.fly`):
-  per tick the raw readings are packed into one array, one compiled call (`_jsbsim_tick`: the plant's
+  per tick the raw readings are packed into the workspace (`JSBSimFDM.raw_sampler`), one compiled call (`_jsbsim_tick`: the plant's
   telemetry, `_control`, JSBSim's normalised commands) does the rest, then the four commands are written
   and JSBSim steps (in the gust's wind through the loop's own `_step_plant`, in a block of the gust's
   ticks). What a tick reads and changes lives in one workspace array (`_Workspace`), filled from the
@@ -169,16 +169,21 @@ class _Workspace:
                  power_sum.size, 4, BLOCK_TICKS * 2 * rise.m, *(np.size(f) for f in fixed))
         starts = np.cumsum((0, *sizes))
         self.ws = np.zeros(starts[-1])
-        # ints: row0, draws_start, the slots' starts (and the end), `at`, the kernel's layout
-        self.fi = np.concatenate(([0, 0], starts, at, layout)).astype(np.int64)
+        # ints: row0, draws_start, the rows written, the slots' starts (and the end), `at`, the kernel's layout
+        self.fi = np.concatenate(([0, 0, 0], starts, at, layout)).astype(np.int64)
         self._views = {name: self.ws[starts[i]:starts[i + 1]] for i, name in enumerate(self._SLOTS)}
         for name, value in zip(self._SLOTS[-len(fixed):], fixed):
             self._views[name][:] = np.ravel(value)
         self.data = self._views["data"]
         """The tick's data while a block flies."""
+        self._read_raw = plant.fdm.raw_sampler(self._views["raw"])
         self.reference = self._views["reference"].reshape(BLOCK_TICKS, 2, rise.m)
         """Where the block's u_m and du_m/dt at t_{k+1} go, one row per tick."""
-        self.rows_written = 0
+
+    @property
+    def rows_written(self) -> int:
+        """The ticks of the block recorded so far."""
+        return int(self.fi[2])
 
     def load(self, rise_data: np.ndarray, gains: np.ndarray, row0: int, draws_start: int) -> None:
         v = self._views
@@ -186,8 +191,7 @@ class _Workspace:
         v["rise"][:] = rise_data.ravel()
         v["gains"][:] = gains.ravel()
         v["power_sum"][:] = self.power_sum.ravel()
-        self.fi[0], self.fi[1] = row0, draws_start
-        self.rows_written = 0
+        self.fi[0], self.fi[1], self.fi[2] = row0, draws_start, 0
 
     def unload(self, saturated_rows: np.ndarray) -> np.ndarray:
         """Hand the block's end back (the tick's data and saturation flags, the noise's power sums); returns
@@ -205,16 +209,14 @@ class _Workspace:
         and the loop's `_step_plant` steps it in the wind, and the block stops after the tick whose steps
         saw the gust pass. Returns (ticks flown, the last was suspect: recorded, commanded, its steps not
         taken)."""
-        plant, data = self.plant, self.data
-        ws, fi, pack, readers, commands = self.ws, self.fi, plant.pack_raw, plant.readers, self._views["commands"]
-        w0, w1, w2, w3 = plant.fdm.command_writers
-        run, steps = plant.fdm.raw_step, self._steps
+        data, fi, read, commands = self.data, self.fi, self._read_raw, self._views["commands"]
+        w0, w1, w2, w3 = self.plant.fdm.command_writers
+        run, steps = self.plant.fdm.raw_step, self._steps
         for k in range(k0, k1):
-            pack(ws, 0, *[read() for read in readers])
+            read()
             if gust_loop is not None:
                 gust_loop.show_gust(data)
-            suspect = _jsbsim_tick(k, k - k0, ws, fi, rows, saturated_rows, draws)
-            self.rows_written += 1
+            suspect = _jsbsim_tick(k, k - k0, self.ws, fi, rows, saturated_rows, draws)
             c0, c1, c2, c3 = commands.tolist()
             w0(c0)
             w1(c1)
@@ -289,10 +291,11 @@ def _fly_block(k0, k1, ratio, control_dt_s, plant_block, x, u_plant, w_down, pla
 def _jsbsim_tick(k, j, ws, fi, rows, saturated_rows, draws):
     """Tick k, the j-th of its block, on JSBSim (`_Workspace`: `ws` the floats, `fi` the ints): the plant's
     telemetry from the raw readings, the time, `_control` (the saturation flags straight into the recorder's
-    row), JSBSim's four normalised commands into their slot. Returns whether the tick is suspect."""
-    w = fi[2:16]
-    at = fi[16:32]
-    layout = fi[32:]
+    row), JSBSim's four normalised commands into their slot, the count of rows written. Returns whether the
+    tick is suspect."""
+    w = fi[3:17]
+    at = fi[17:33]
+    layout = fi[33:]
     m = saturated_rows.shape[1]
     data = ws[w[1]:w[2]]
     rise = ws[w[2]:w[3]].reshape((1, w[3] - w[2]))
@@ -306,6 +309,7 @@ def _jsbsim_tick(k, j, ws, fi, rows, saturated_rows, draws):
                             ws[w[12]:w[13]], layout, ws[w[9]:w[10]].reshape((2, m)), at)
     rise[:] = new
     commands_norm_into(data[at[10]:at[10] + m], ws[w[8]:w[9]], ws[w[5]:w[6]])
+    fi[2] = j + 1
     return suspect
 
 

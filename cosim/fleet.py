@@ -326,7 +326,7 @@ class _JSBSimFleet:
         self._trim_y = np.array([[0.0, p.trim.airspeed_mps, 0.0, 0.0] for p in self.plants])
         self._wind_sent = [None] * n
         fdms = [p.fdm for p in self.plants]
-        self._flight = [(f, f.command_writers, f.raw_step, f.flight_state_readers) for f in fdms]
+        self._flight = [(f, *f.command_writers, f.raw_step, *f.flight_state_readers) for f in fdms]
         self._gust_from = [g.first_tick(self.ratio) for g in gusts]
         """Per flight the first tick whose steps may meet its gust (-1: none, or passed)."""
         self._raw = np.zeros((n, 6))  # the raw flight state, six per flight (`JSBSimFDM.flight_state_readers`)
@@ -352,7 +352,7 @@ class _JSBSimFleet:
         ratio, raw, sent, steps, gust_from, pack = (self.ratio, self._raw, self._wind_sent, self._steps,
                                                     self._gust_from, self._pack)
         for i in flying:
-            fdm, (w0, w1, w2, w3), run, (r0, r1, r2, r3, r4, r5) = self._flight[i]
+            fdm, w0, w1, w2, w3, run, r0, r1, r2, r3, r4, r5 = self._flight[i]
             c0, c1, c2, c3 = commands[i]
             w0(c0)
             w1(c1)

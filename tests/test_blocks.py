@@ -46,3 +46,25 @@ def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config):
 
 def test_the_outer_loop_flies_tick_by_tick():
     assert FusedFlight.for_loop(build_loop(dataclasses.replace(PAPER, manoeuvre="hold"), [])[0], Tick()) is None
+
+
+def test_a_ctrl_c_inside_a_jsbsim_block_keeps_the_ticks_recorded(monkeypatch):
+    config = FlightConfig(plant="jsbsim", duration_s=0.6, gust=None, manoeuvre="paper", airspeed_filter_rps=0.0)
+    whole = fly(config)
+    loop, recorder = build_loop(config, [])
+    steps = {"n": 0}
+    run = loop.plant.fdm.raw_step
+
+    def interrupted_at_the_301st_step():  # the 151st tick's first step, inside the first block of 256
+        steps["n"] += 1
+        if steps["n"] == 301:
+            raise KeyboardInterrupt
+        return run()
+
+    monkeypatch.setattr(type(loop.plant.fdm), "raw_step", property(lambda self: interrupted_at_the_301st_step))
+    outcome = loop.run()
+    assert outcome.status == "interrupted"
+    recording = recorder.recording
+    assert len(recording) == 151  # the interrupted tick was recorded before its steps
+    for name in recording.channels:
+        np.testing.assert_array_equal(recording[name], whole.recording[name][:151], err_msg=name)

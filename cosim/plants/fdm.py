@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import struct
 import sys
 from typing import NamedTuple
 
@@ -70,7 +71,8 @@ _SAMPLED = (
     "atmosphere/total-wind-north-fps", "atmosphere/total-wind-east-fps", "atmosphere/total-wind-down-fps",
     "propulsion/engine/thrust-lbs",
 )
-"""The properties a sample reads (`JSBSimFDM.sampled_readers`), in the order `sampled_si` takes them."""
+"""The properties a sample reads (`JSBSimFDM.raw_sampler`), in the order `sampled_si` takes them."""
+SAMPLED_WIDTH = len(_SAMPLED)
 _BALLAST_AXES = ((1, 2), (3, 4), (5, 6))
 """Ballast point-mass indices (aircraft XML): 0 at the CG, then one pair each along structural x, y, z."""
 _INERTIA = ("inertia/ixx-slugs_ft2", "inertia/iyy-slugs_ft2", "inertia/izz-slugs_ft2")
@@ -375,10 +377,19 @@ class JSBSimFDM:
         a loop that reads many aircraft and converts them at once."""
         return self._read_flight_state
 
-    @property
-    def sampled_readers(self) -> list:
-        """The getters of a sample's raw readings (JSBSim's units; `sampled_si` converts them)."""
-        return self._read_sampled
+    def raw_sampler(self, raw: np.ndarray):
+        """A function of no arguments that reads a sample's raw readings (`_SAMPLED`, JSBSim's units;
+        `sampled_si` converts them) into `raw` (23,), the per-tick read of a fused loop: the 23 getters are
+        called by name, which costs about half of calling them from a loop over a list."""
+        (vt, alpha, beta, p, q, r, phi, theta, psi, h, lat, lon, vn, ve, vd, fx, fy, fz, mass, wn, we, wd,
+         thrust) = self._read_sampled
+        pack = struct.Struct(f"{SAMPLED_WIDTH}d").pack_into
+
+        def read() -> None:
+            pack(raw, 0, vt(), alpha(), beta(), p(), q(), r(), phi(), theta(), psi(), h(), lat(), lon(), vn(), ve(),
+                 vd(), fx(), fy(), fz(), mass(), wn(), we(), wd(), thrust())
+
+        return read
 
     @property
     def command_writers(self) -> list:

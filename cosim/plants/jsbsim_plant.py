@@ -12,14 +12,13 @@ fused ticks (`cosim.blocks`) and a fleet (`cosim.fleet`) compute them with the s
 from __future__ import annotations
 
 import math
-import struct
 
 import numpy as np
 
 from cosim.compiled import jit
 from cosim.geodesy import LocalFrame, local_ned
 from cosim.observer import PLANT_FIELDS, Tick
-from cosim.plants.fdm import CMD_PER_SI, JSBSimFDM, FdmSample, flight_state_rows, sampled_si
+from cosim.plants.fdm import CMD_PER_SI, SAMPLED_WIDTH, FdmSample, JSBSimFDM, flight_state_rows, sampled_si
 from cosim.units import PAPER_PER_SI, si_to_paper
 
 _AT = PLANT_FIELDS.start
@@ -53,10 +52,9 @@ class JSBSimPlant:
         self.home_lat_deg, self.home_lon_deg, self.home_alt_m = s.lat_deg, s.lon_deg, self.fdm.ground_elevation_m()
         self.frame = LocalFrame(s.lat_deg, s.lon_deg)
         self.step = self.fdm.step
-        self.readers = self.fdm.sampled_readers
-        """The getters of a sample's raw readings; `pack_raw(raw, 0, *readings)` puts them into `raw`."""
-        self.raw = np.zeros(len(self.readers))
-        self.pack_raw = struct.Struct(f"{len(self.readers)}d").pack_into
+        self.raw = np.zeros(SAMPLED_WIDTH)
+        """A sample's raw readings (`JSBSimFDM.raw_sampler`), which `read_raw()` refreshes."""
+        self.read_raw = self.fdm.raw_sampler(self.raw)
         self.telemetry_consts = np.array([self.trim.airspeed_mps, self.home_lat_deg, self.home_lon_deg,
                                           self.frame.cos_home, float(self.fdm.U_MAX_SI[1])])
         """What `telemetry` needs beside the readings: [trim airspeed m/s, home lat deg, home lon deg,
@@ -82,14 +80,14 @@ class JSBSimPlant:
 
     def sample(self, tick: Tick) -> None:
         """Write the outputs and telemetry into the plant's block of `tick.data` (`PLANT_FIELDS` order)."""
-        self.pack_raw(self.raw, 0, *[read() for read in self.readers])
+        self.read_raw()
         telemetry(self.raw, self.telemetry_consts, tick.data)
 
 
 @jit
 def telemetry(raw, consts, data):
     """The plant's block of a tick's `data` (`PLANT_FIELDS`: outputs, then telemetry) from the raw readings
-    (`JSBSimFDM.sampled_readers`) and `JSBSimPlant.telemetry_consts`."""
+    (`JSBSimFDM.raw_sampler`) and `JSBSimPlant.telemetry_consts`."""
     s = np.empty(_N_SI)
     sampled_si(raw, s)
     data[_AT] = s[4]                 # q
