@@ -3,8 +3,9 @@
 The flight is flown twice: once as it is, for the total, and once with each component of its
 `cosim.bridge.Loop` wrapped in place by a timer of the process's CPU time (steadier than the wall clock on a
 shared machine; the loop is single-threaded), the timer's own cost per call subtracted. With only the recorder
-watching the paper's law, the loop fuses its ticks (`cosim.blocks`), so the compiled calls that stand in for
-several components are timed as components of their own. "bridge glue" is the
+watching the paper's law, the loop fuses its ticks (`cosim.blocks`), so the calls that stand in for
+several components are timed as components of their own (on JSBSim the script reaches into the adapter's
+own getters, setters and step to time them). "bridge glue" is the
 total of the plain flight minus the components: the loop's own Python and numpy work. Case b1
 (JSBSim) and c (paper plant), 20 s, the settings of `scripts/bench.py` (the paper's manoeuvre, the default
 rates, the gust of `cosim fly --gust`), the recorder only.
@@ -24,15 +25,19 @@ COMPONENTS = (
     ("controller.step", "controller step (RISE + regressor)"),
     ("plant.step", "plant steps (2 per tick)"),
     ("plant.sample", "plant sample (outputs, telemetry)"),
+    ("fdm.read", "JSBSim readings (23 properties)"),
+    ("fdm.write", "JSBSim command writes (4)"),
     ("recorder.on_tick", "recorder"),
     ("noise.sample", "sensor noise"),
     ("plant.set_input", "set input"),
     ("controller.telemetry", "controller telemetry (K, beta, phi)"),
-    ("blocks._control", "fused controller part (one call)"),
+    ("blocks._jsbsim_tick", "fused JSBSim tick (one call)"),
     ("blocks._fly_block", "fused blocks of ticks (one call)"),
 )
-"""The loop's components, and the compiled calls that stand in for several of them when the ticks are fused
-(`cosim.blocks`: the controller's part of a JSBSim tick, the paper plant's whole blocks)."""
+"""The loop's components, and the calls that stand in for several of them when the ticks are fused
+(`cosim.blocks`: on JSBSim the readings, one compiled call for the rest of the tick, the writes; on the
+paper plant whole blocks of ticks). On JSBSim "plant steps" are JSBSim's own steps, however they are
+called."""
 
 
 def _timed(f, label: str, totals: dict, counts: dict):
@@ -77,12 +82,19 @@ def _fly(plant: str, wrap: bool) -> tuple[float, int, dict, dict]:
         ctrl, plant_obj = loop.controller, loop.plant
         ctrl.step = _timed(ctrl.step, "controller.step", totals, counts)
         ctrl.telemetry = _timed(ctrl.telemetry, "controller.telemetry", totals, counts)
-        plant_obj.step = _timed(plant_obj.step, "plant.step", totals, counts)
+        if plant == "jsbsim":  # what the fused ticks call: JSBSim's own step, getters and setters
+            fdm = plant_obj.fdm
+            fdm._run = _timed(fdm._run, "plant.step", totals, counts)
+            fdm._write_cmds[:] = [_timed(write, "fdm.write", totals, counts) for write in fdm._write_cmds]
+            sampler = fdm.raw_sampler
+            fdm.raw_sampler = lambda raw: _timed(sampler(raw), "fdm.read", totals, counts)
+        else:
+            plant_obj.step = _timed(plant_obj.step, "plant.step", totals, counts)
         plant_obj.sample = _timed(plant_obj.sample, "plant.sample", totals, counts)
         plant_obj.set_input = _timed(plant_obj.set_input, "plant.set_input", totals, counts)
         loop.noise.sample = _timed(loop.noise.sample, "noise.sample", totals, counts)
         recorder.on_tick = _timed(recorder.on_tick, "recorder.on_tick", totals, counts)
-        fused = {name: getattr(blocks, name) for name in ("_control", "_fly_block")}
+        fused = {name: getattr(blocks, name) for name in ("_jsbsim_tick", "_fly_block")}
         for name, f in fused.items():
             setattr(blocks, name, _timed(f, f"blocks.{name}", totals, counts))
     t0 = time.process_time()
