@@ -206,17 +206,16 @@ class _CompiledLaw(_ReferenceLaw):
     call updates in place, and the reference input evaluated a block of ticks ahead (`ReferenceRows`)."""
 
     def __init__(self, controller, state, noise: SensorNoise, metrics: FleetMetrics, planes) -> None:
-        super().__init__(controller, state, noise, metrics, planes)
-        self._first = state
-        self._rise = self._first.data.copy()
-        self._gains = controller.gains_rows(self._first)
+        super().__init__(controller, state, noise, metrics, planes)  # the state stays the first tick's
+        self._rise = state.data.copy()
+        self._gains = controller.gains_rows(state)
         self._consts, self._layout, starts = controller.kernel_arguments()
         self._slots = np.array([starts["y_m"], starts["u_last"]], dtype=np.int64)
         self._reference = ReferenceRows(controller.reference, controller.dt_s)
         self._dt = metrics.dt_s
 
     def state(self, k: int):
-        return self.controller.state_after(self._first, self._rise.copy(), k)
+        return self.controller.state_after(self._state, self._rise.copy(), k)
 
     def tick(self, k: int, flying: np.ndarray, gust_mps: np.ndarray) -> int:
         p = self.planes

@@ -10,9 +10,12 @@ Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim
 - `c`      the same flight as `b1` on the paper's linear plant (its step = 1 / FDM rate);
 - `fleet`  `cosim.fleet.fly_fleet` of `FLEET_N` = 32 flights of `b1`'s settings, seeds 0..31, `FLEET_S` = 30 s
            each, no traces (JSBSim instances, one batched controller call per tick);
-- `rerun`, `mavlink`  `b1` with one sink attached (rerun saving to a file in a temporary directory;
-           MAVLink to udpout:127.0.0.1:14550, nobody listening), `SINK_S` = 20 s: what a sink costs is
-           reported on its own, as microseconds per tick above `b1`;
+- `tick`     `b1` for `SINK_S` = 20 s with an observer that does nothing: the tick-by-tick loop that every
+           sink gets (the ticks are fused only when the recorder alone watches); its cost is reported as
+           microseconds per tick above `b1`;
+- `rerun`, `mavlink`  `tick` with one sink instead (rerun saving to a file in a temporary directory;
+           MAVLink to udpout:127.0.0.1:14550, nobody listening): what a sink costs is reported on its own,
+           as microseconds per tick above `tick`;
 - `paper1`, `paperN`  `cosim paper --runs 5` (`cosim.studies.paper_tables.run_study`: seven table rows, one
            fleet each, 35 flights of 30 s) on 1 worker and on `os.cpu_count()` workers, the whole call timed.
 - `camp1`, `camp2`, `dask2`  `cosim campaign` on `BENCH_CAMPAIGN` (`BENCH_CASES` JSBSim cases of 10 s with
@@ -25,8 +28,8 @@ Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim
 Method: every measurement runs in a fresh subprocess; the loop cases are interleaved a b1 b2 c fleet a ... for
 `--reps` rounds (default 5), the sinks and the paper study for `--other-reps` rounds (default 1), and the
 median is reported. Timed is only the stepping: imports, aircraft loading, trim, the loop's construction and
-the first compilation of the kernels are excluded (a warm-up flight of one tick builds them; the compiled
-code is cached on disk anyway). For the paper study the whole `run_study` call is timed, process-pool
+the first compilation of the kernels are excluded (a warm-up flight of one tick builds them, a warm-up
+fleet of two flights for the fleet; the compiled code is cached on disk anyway). For the paper study the whole `run_study` call is timed, process-pool
 start-up included. Peak memory is the growth of the subprocess's peak resident set (`resource` ru_maxrss)
 over the timed part; for the fleet its whole peak RSS is reported too. Ratios compare wall time per simulated
 second (per simulated flight-second for the fleet), so they stay fair when a flight stops early (the 60 s
@@ -93,7 +96,7 @@ FLEET_S = 30.0
 SINK_S = 20.0
 PAPER_RUNS = 5
 LOOP_CASES = ("a", "b1", "hold", "b2", "c", "fleet")
-OTHER_CASES = ("rerun", "mavlink", "paper1", "paperN")
+OTHER_CASES = ("tick", "rerun", "mavlink", "paper1", "paperN")
 CAMPAIGN_CASES = ("camp1", "camp2", "dask2")
 BENCH_CASES = 64
 BENCH_CAMPAIGN = f"""
@@ -122,6 +125,7 @@ LABELS = {
     "b2": "fly --gust, JSBSim, controller at FDM rate",
     "c": "fly --gust, paper plant, controller at default rate",
     "fleet": f"fleet of {FLEET_N} b1 flights of {FLEET_S:g} s, JSBSim",
+    "tick": f"b1 tick by tick (an idle observer), {SINK_S:g} s",
     "rerun": f"b1 with the rerun sink (save to file), {SINK_S:g} s",
     "mavlink": f"b1 with the MAVLink sink (udpout, speed 0), {SINK_S:g} s",
     "paper1": f"cosim paper --runs {PAPER_RUNS}, 1 worker",
@@ -166,7 +170,9 @@ def _flight(plant: str, control_rate_hz: float | None, sim_s: float = SIM_S, sin
 
     _warm_up(plant)
     observers, scratch = [], tempfile.TemporaryDirectory()
-    if sink == "rerun":
+    if sink == "idle":
+        observers.append(_Idle())
+    elif sink == "rerun":
         from cosim.sinks.rerun_sink import RerunSink, parse_rerun_target
 
         observers.append(RerunSink(parse_rerun_target(f"save={Path(scratch.name) / 'bench.rrd'}")))
@@ -185,11 +191,24 @@ def _flight(plant: str, control_rate_hz: float | None, sim_s: float = SIM_S, sin
             "rss_growth_mb": _peak_rss_mb() - rss0, "status": outcome.status, "message": outcome.message}
 
 
+class _Idle:
+    """An observer that does nothing: the loop flies tick by tick for it."""
+
+    def on_start(self, run) -> None:
+        pass
+
+    def on_tick(self, tick) -> None:
+        pass
+
+    def on_end(self, outcome) -> None:
+        pass
+
+
 def _fleet() -> dict:
     from cosim.fleet import fly_fleet
 
-    _warm_up("jsbsim")
     base = case_config("jsbsim", FLEET_S)
+    fly_fleet([dataclasses.replace(base, duration_s=1e-3, seed=i) for i in range(2)])  # the fleet's kernels
     configs = [dataclasses.replace(base, seed=i) for i in range(FLEET_N)]
     rss0 = _peak_rss_mb()
     result = fly_fleet(configs)
@@ -248,6 +267,7 @@ def run_case(case: str) -> dict:
         "b2": lambda: _flight("jsbsim", DEFAULT_FDM_RATE_HZ),
         "c": lambda: _flight("paper", None),
         "fleet": _fleet,
+        "tick": lambda: _flight("jsbsim", None, SINK_S, "idle"),
         "rerun": lambda: _flight("jsbsim", None, SINK_S, "rerun"),
         "mavlink": lambda: _flight("jsbsim", None, SINK_S, "mavlink"),
         "paper1": lambda: _paper_study(1),
@@ -325,8 +345,9 @@ def main(argv: list[str] | None = None) -> int:
               "cases": {case: {"label": LABELS[case], **r} for case, r in results.items()},
               "ratios": _ratios(results)}
     if "rerun" in results:
-        b1 = results["b1"]["us_per_tick"]
-        report["sink_cost_us_per_tick"] = {sink: results[sink]["us_per_tick"] - b1 for sink in ("rerun", "mavlink")}
+        tick = results["tick"]["us_per_tick"]
+        report["tick_by_tick_cost_us_per_tick"] = tick - results["b1"]["us_per_tick"]
+        report["sink_cost_us_per_tick"] = {sink: results[sink]["us_per_tick"] - tick for sink in ("rerun", "mavlink")}
     print(format_table(report))
     if args.json is not None:
         args.json.write_text(json.dumps(report, indent=2) + "\n")
@@ -368,7 +389,8 @@ def format_table(report: dict) -> str:
             lines.append(f"{case}: {r['cases_per_min']:.1f} cases/min ({r['completed']} of {r['flights']} completed), "
                          f"pool start-up {r['startup_s_median']:.2f} s (not timed)")
     if "sink_cost_us_per_tick" in report:
-        lines.append("sink cost above b1, us per tick: " + ", ".join(
+        lines.append(f"the tick-by-tick loop above b1: {report['tick_by_tick_cost_us_per_tick']:.1f} us per tick")
+        lines.append("sink cost above the tick-by-tick loop, us per tick: " + ", ".join(
             f"{k} {v:.1f}" for k, v in report["sink_cost_us_per_tick"].items()))
     lines.append("ratios of wall time per simulated second: " + ", ".join(f"{k} = {v:.2f}" for k, v in report["ratios"].items()))
     return "\n".join(lines)
