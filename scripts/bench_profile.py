@@ -1,12 +1,13 @@
 """The per-component profile of `scripts/bench.py --profile`: where a tick of the single-flight loop goes.
 
-The flight is flown twice: once as it is, for the total, and once with each component of its
-`cosim.bridge.Loop` wrapped in place by a timer of the process's CPU time (steadier than the wall clock on a
-shared machine; the loop is single-threaded), the timer's own cost per call subtracted. With only the recorder
+The flight is flown with each component of its `cosim.bridge.Loop` wrapped in place by a wall-clock timer
+(`time.perf_counter`), the timers' own cost per call subtracted (inside the timed calls from each component,
+in all from the flight's total); a plain flight flown just before gives its total for comparison (on a
+shared machine the two differ by what the load did in between). With only the recorder
 watching the paper's law, the loop fuses its ticks (`cosim.blocks`), so the calls that stand in for
 several components are timed as components of their own (on JSBSim the script reaches into the adapter's
 own getters, setters and step to time them). "bridge glue" is the
-total of the plain flight minus the components: the loop's own Python and numpy work. Case b1
+flight's total minus the components: the loop's own Python and numpy work. Case b1
 (JSBSim) and c (paper plant), 20 s, the settings of `scripts/bench.py` (the paper's manoeuvre, the default
 rates, the gust of `cosim fly --gust`), the recorder only.
 """
@@ -41,7 +42,7 @@ called."""
 
 
 def _timed(f, label: str, totals: dict, counts: dict):
-    clock = time.process_time
+    clock = time.perf_counter
 
     def wrapper(*args):
         t0 = clock()
@@ -53,24 +54,28 @@ def _timed(f, label: str, totals: dict, counts: dict):
     return wrapper
 
 
-def _wrapper_cost_s() -> float:
-    """What a timer adds to a call: a wrapped no-op against the bare no-op, per call (best of 5)."""
+def _wrapper_costs_s() -> tuple[float, float]:
+    """What a timer adds to a call, per call (best of 5, a wrapped no-op against the bare no-op): inside the
+    timed interval, and in all."""
     totals, counts = defaultdict(float), defaultdict(int)
 
     def noop():
         return None
 
     wrapped = _timed(noop, "x", totals, counts)
-    n, best = 100_000, float("inf")
+    n, inside, whole = 100_000, float("inf"), float("inf")
     for _ in range(5):
-        t0 = time.process_time()
+        totals["x"] = 0.0
+        t0 = time.perf_counter()
         for _ in range(n):
             wrapped()
-        t1 = time.process_time()
+        t1 = time.perf_counter()
         for _ in range(n):
             noop()
-        best = min(best, ((t1 - t0) - (time.process_time() - t1)) / n)
-    return best
+        bare = (time.perf_counter() - t1) / n
+        inside = min(inside, totals["x"] / n - bare)
+        whole = min(whole, (t1 - t0) / n - bare)
+    return inside, whole
 
 
 def _fly(plant: str, wrap: bool) -> tuple[float, int, dict, dict]:
@@ -97,25 +102,28 @@ def _fly(plant: str, wrap: bool) -> tuple[float, int, dict, dict]:
         fused = {name: getattr(blocks, name) for name in ("_jsbsim_tick", "_fly_block")}
         for name, f in fused.items():
             setattr(blocks, name, _timed(f, f"blocks.{name}", totals, counts))
-    t0 = time.process_time()
+    t0 = time.perf_counter()
     try:
         outcome = loop.run()
     finally:
         if wrap:
             for name, f in fused.items():
                 setattr(blocks, name, f)
-    return time.process_time() - t0, outcome.ticks_done, totals, counts
+    return time.perf_counter() - t0, outcome.ticks_done, totals, counts
 
 
 def profile(plant: str) -> dict[str, float]:
-    """us per tick per component of a `PROFILE_S` flight on `plant`, the glue and the total."""
+    """us per tick per component of a `PROFILE_S` flight on `plant`, the glue and the total, all from one
+    flight with the timers in (their own cost taken out: inside the timed calls from each component, in all
+    from the total); beside them the total of a plain flight, flown just before."""
     fly(case_config(plant, 1e-3))  # compile or load the kernels first
-    total_s, ticks, _, _ = _fly(plant, wrap=False)
-    _, wrapped_ticks, totals, counts = _fly(plant, wrap=True)
-    overhead = _wrapper_cost_s()
-    per_tick = {label: 1e6 * (totals[label] - overhead * counts[label]) / wrapped_ticks for label, _ in COMPONENTS}
-    per_tick["total"] = 1e6 * total_s / ticks
+    plain_s, plain_ticks, _, _ = _fly(plant, wrap=False)
+    wrapped_s, ticks, totals, counts = _fly(plant, wrap=True)
+    inside, whole = _wrapper_costs_s()
+    per_tick = {label: 1e6 * (totals[label] - inside * counts[label]) / ticks for label, _ in COMPONENTS}
+    per_tick["total"] = 1e6 * (wrapped_s - whole * sum(counts.values())) / ticks
     per_tick["bridge glue"] = per_tick["total"] - sum(per_tick[label] for label, _ in COMPONENTS)
+    per_tick["plain"] = 1e6 * plain_s / plain_ticks
     return per_tick
 
 
@@ -123,6 +131,7 @@ def print_profile() -> None:
     for plant in ("jsbsim", "paper"):
         rows = profile(plant)
         total = rows["total"]
-        print(f"{plant}: us per controller tick (share); CPU time, timers' own cost subtracted")
+        print(f"{plant}: us per controller tick (share); wall time, timers' own cost subtracted")
         for key, label in (*COMPONENTS, ("bridge glue", "bridge glue (the rest)"), ("total", "total")):
             print(f"    {label:<38}{rows[key]:6.1f} ({100 * rows[key] / total:3.0f} %)")
+        print(f"    {'a plain flight just before':<38}{rows['plain']:6.1f}")
