@@ -40,7 +40,7 @@ import numpy as np
 
 from controller.guided import FlightController, FlightState
 from cosim.aircraft import ALPHA_LIMIT_RAD
-from cosim.tick_ops import BLOCK_TICKS, ReferenceRows, rise_step
+from cosim.tick_ops import BLOCK_TICKS, ReferenceRows, copy_into, copy_rows_into, rise_step
 from cosim.tick_ops import command as _command
 from cosim.tick_ops import measure as _measure
 from cosim.compiled import jit, numba
@@ -157,7 +157,7 @@ class _Workspace:
     its layout and the block's two ints in one int array `fi`. `load` fills it from the loop's state before
     a block, `unload` hands it back."""
 
-    _SLOTS = ("raw", "data", "rise", "gains", "power_sum", "commands", "reference",
+    _SLOTS = ("raw", "data", "rise", "power_sum", "commands", "reference",
               "telemetry", "trim_u_si", "limits", "inv_snr", "dt", "rise_consts")  # from `telemetry` on: fixed
 
     def __init__(self, plant, rise, rise_state, tick: Tick, power_sum, inv_snr, limits, at, control_dt_s: float,
@@ -165,8 +165,8 @@ class _Workspace:
         consts, layout, _ = rise.kernel_arguments()
         self.plant, self.tick, self.power_sum, self._steps = plant, tick, power_sum, range(ratio)
         fixed = (plant.telemetry_consts, plant.trim.u_si, limits, inv_snr, control_dt_s, consts)
-        sizes = (plant.raw.size, tick.data.size, rise_state.data.size, rise.gains_rows(rise_state).size,
-                 power_sum.size, 4, BLOCK_TICKS * 2 * rise.m, *(np.size(f) for f in fixed))
+        sizes = (plant.raw.size, tick.data.size, rise_state.data.size, power_sum.size, 4, BLOCK_TICKS * 2 * rise.m,
+                 *(np.size(f) for f in fixed))
         starts = np.cumsum((0, *sizes))
         self.ws = np.zeros(starts[-1])
         # ints: row0, draws_start, the rows written, the slots' starts (and the end), `at`, the kernel's layout
@@ -189,7 +189,7 @@ class _Workspace:
         v = self._views
         v["data"][:] = self.tick.data
         v["rise"][:] = rise_data.ravel()
-        v["gains"][:] = gains.ravel()
+        self._gains = gains
         v["power_sum"][:] = self.power_sum.ravel()
         self.fi[0], self.fi[1], self.fi[2] = row0, draws_start, 0
 
@@ -216,7 +216,7 @@ class _Workspace:
             read()
             if gust_loop is not None:
                 gust_loop.show_gust(data)
-            suspect = _jsbsim_tick(k, k - k0, self.ws, fi, rows, saturated_rows, draws)
+            suspect = _jsbsim_tick(k, k - k0, self.ws, fi, self._gains, rows, saturated_rows, draws)
             c0, c1, c2, c3 = commands.tolist()
             w0(c0)
             w1(c1)
@@ -259,8 +259,8 @@ def _control(k, j, rows, saturated_rows, row0, draws_start, rise, gains, data, y
         data[k_at + i] = rise[0, gain_k_at + i]
         data[beta_at + i] = rise[0, gain_beta_at + i]
     data[phi_norm_at] = rise[0, rise_phi_norm_at]
-    rows[row0 + j] = data
-    saturated_rows[row0 + j] = saturated
+    copy_into(rows[row0 + j], data)
+    copy_into(saturated_rows[row0 + j], saturated)
     return suspect, rise
 
 
@@ -288,27 +288,28 @@ def _fly_block(k0, k1, ratio, control_dt_s, plant_block, x, u_plant, w_down, pla
 
 
 @jit
-def _jsbsim_tick(k, j, ws, fi, rows, saturated_rows, draws):
-    """Tick k, the j-th of its block, on JSBSim (`_Workspace`: `ws` the floats, `fi` the ints): the plant's
+def _jsbsim_tick(k, j, ws, fi, gains, rows, saturated_rows, draws):
+    """Tick k, the j-th of its block, on JSBSim (`_Workspace`: `ws` the floats, `fi` the ints; `gains` the law's
+    packed gains, the very array the controller's own compiled step takes, so the kernel compiles once): the plant's
     telemetry from the raw readings, the time, `_control` (the saturation flags straight into the recorder's
     row), JSBSim's four normalised commands into their slot, the count of rows written. Returns whether the
     tick is suspect."""
-    w = fi[3:17]
-    at = fi[17:33]
-    layout = fi[33:]
+    w = fi[3:16]
+    at = fi[16:32]
+    layout = fi[32:]
     m = saturated_rows.shape[1]
     data = ws[w[1]:w[2]]
     rise = ws[w[2]:w[3]].reshape((1, w[3] - w[2]))
-    reference = ws[w[6]:w[7]].reshape(((w[7] - w[6]) // (2 * m), 2, m))
-    telemetry(ws[w[0]:w[1]], ws[w[7]:w[8]], data)
-    data[at[0]] = k * ws[w[11]]
+    reference = ws[w[5]:w[6]].reshape(((w[6] - w[5]) // (2 * m), 2, m))
+    telemetry(ws[w[0]:w[1]], ws[w[6]:w[7]], data)
+    data[at[0]] = k * ws[w[10]]
     saturated = saturated_rows[fi[0] + j]
-    suspect, new = _control(k, j, rows, saturated_rows, fi[0], fi[1], rise, ws[w[3]:w[4]].reshape((1, w[4] - w[3])),
-                            data, data[_Y_MEAS:_Y_MEAS + m].reshape((1, m)), saturated, draws,
-                            ws[w[4]:w[5]].reshape((1, m)), ws[w[10]:w[11]].reshape((1, m)), reference,
-                            ws[w[12]:w[13]], layout, ws[w[9]:w[10]].reshape((2, m)), at)
-    rise[:] = new
-    commands_norm_into(data[at[10]:at[10] + m], ws[w[8]:w[9]], ws[w[5]:w[6]])
+    suspect, new = _control(k, j, rows, saturated_rows, fi[0], fi[1], rise, gains, data,
+                            data[_Y_MEAS:_Y_MEAS + m].reshape((1, m)), saturated, draws, ws[w[3]:w[4]].reshape((1, m)),
+                            ws[w[9]:w[10]].reshape((1, m)), reference, ws[w[11]:w[12]], layout,
+                            ws[w[8]:w[9]].reshape((2, m)), at)
+    copy_rows_into(rise, new)
+    commands_norm_into(data[at[10]:at[10] + m], ws[w[7]:w[8]], ws[w[4]:w[5]])
     fi[2] = j + 1
     return suspect
 

@@ -43,7 +43,7 @@ from cosim.flight import build_controller, build_plant, controller_gains
 from cosim.observer import PLANT_FIELDS, TICK_SLICES, Outcome, RunInfo, Tick
 from cosim.plants.paper import PaperFleet
 from cosim.recorder import Recorder, Recording
-from cosim.tick_ops import ReferenceRows, clip_and_screen_rows, measure, rise_step
+from cosim.tick_ops import ReferenceRows, clip_and_screen_rows, copy_rows_into, measure, rise_step
 
 SHARED = ("plant", "aircraft", "control_rate_hz", "fdm_rate_hz", "controller", "effective_anti_windup")
 """Settings every flight of a fleet must share: one plant model, one clock, one control law."""
@@ -243,7 +243,7 @@ def _law_tick(k, j, y, alpha_rad, altitude_m, flying, rise, gains, reference, co
     for i in range(y.shape[0]):
         measure(y[i], y_ref[i], noise[i], y_ref[i], y_meas[i], e[i])
     new = rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], consts, layout)
-    rise[:] = new
+    copy_rows_into(rise, new)
     for i in range(y.shape[0]):
         for c in range(m):
             u_cmd[i, c] = new[i, u_at + c]

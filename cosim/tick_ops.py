@@ -19,8 +19,9 @@ from cosim.compiled import jit
 BLOCK_TICKS = 256
 """The most ticks fused into one block (`cosim.blocks`), and the ticks `ReferenceRows` evaluates at once."""
 
-rise_step = jit(kernel._batched_step)
-"""`controller.kernel`'s step, for compiled callers (the fused ticks, the fleet's law)."""
+rise_step = (kernel.compiled_step() if kernel.implementation() == "compiled" else None) or jit(kernel._batched_step)
+"""`controller.kernel`'s step, for compiled callers (the fused ticks, the fleet's law): the controller's own
+compiled kernel, so that a flight compiles it once."""
 _sine_rows = jit(sine_rows)
 
 
@@ -54,6 +55,21 @@ class ReferenceRows:
         if not 0 <= k - self._start < BLOCK_TICKS:
             self.fill(k, BLOCK_TICKS)
         return self.rows, k - self._start
+
+
+@jit
+def copy_into(dst, src):
+    """`dst[:] = src` for 1-D arrays of one size, slot by slot: in compiled code a slice assignment brings in
+    numba's broadcasting and its error messages, seconds of compile on the first flight."""
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
+@jit
+def copy_rows_into(dst, src):
+    """`copy_into` for 2-D arrays of one shape."""
+    for i in range(src.shape[0]):
+        copy_into(dst[i], src[i])
 
 
 @jit
