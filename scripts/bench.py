@@ -25,9 +25,12 @@ Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim
            starting the pool is reported beside it. Reported: cases per minute, the 2-worker speed-up
            camp1/camp2 (target >= 1.8) and Dask's overhead dask2/camp2 - 1 (target <= 10 %).
 
-Method: every measurement runs in a fresh subprocess; the loop cases are interleaved a b1 b2 c fleet a ... for
-`--reps` rounds (default 5), the sinks and the paper study for `--other-reps` rounds (default 1), and the
-median is reported. Timed is only the stepping: imports, aircraft loading, trim, the loop's construction and
+Method: every measurement runs in a fresh subprocess; the loop cases are interleaved with the floor between
+every two, a b1 a hold a b2 a c a fleet a, for `--reps` rounds (default 5), the sinks and the paper study for
+`--other-reps` rounds (default 1), and the median is reported. The headline ratios (`b1/a`, `c/a`,
+`fleet/a`, ...) are the medians over the rounds of each case against the mean of the two floors flown
+around it: on a shared machine the speed drifts by tens of percent within a minute, and a case shares it
+best with its neighbours; beside them the ratios of the medians taken apart and of the fastest rounds. Timed is only the stepping: imports, aircraft loading, trim, the loop's construction and
 the first compilation of the kernels are excluded (a warm-up flight of one tick builds them, a warm-up
 fleet of two flights for the fleet; the compiled code is cached on disk anyway). For the paper study the whole `run_study` call is timed, process-pool
 start-up included. Peak memory is the growth of the subprocess's peak resident set (`resource` ru_maxrss)
@@ -96,6 +99,8 @@ FLEET_S = 30.0
 SINK_S = 20.0
 PAPER_RUNS = 5
 LOOP_CASES = ("a", "b1", "hold", "b2", "c", "fleet")
+PAIRED = LOOP_CASES[1:]
+"""The cases measured against the floor flown just before and just after them (`_paired_ratios`)."""
 OTHER_CASES = ("tick", "rerun", "mavlink", "paper1", "paperN")
 CAMPAIGN_CASES = ("camp1", "camp2", "dask2")
 BENCH_CASES = 64
@@ -334,16 +339,20 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--reps must be >= 1, --other-reps and --campaign-reps >= 0")
 
     samples: dict[str, list[dict]] = {case: [] for case in (*LOOP_CASES, *OTHER_CASES, *CAMPAIGN_CASES)}
-    rounds = [LOOP_CASES] * args.reps + [OTHER_CASES] * args.other_reps + [CAMPAIGN_CASES] * args.campaign_reps
+    loop_round = ("a", *(step for case in PAIRED for step in (case, "a")))  # the floor between every two cases
+    rounds = [loop_round] * args.reps + [OTHER_CASES] * args.other_reps + [CAMPAIGN_CASES] * args.campaign_reps
+    sequence: list[tuple[str, dict]] = []
     for i, cases in enumerate(rounds):
         for case in cases:
-            samples[case].append(_measure_in_subprocess(case))
+            sample = _measure_in_subprocess(case)
+            samples[case].append(sample)
+            sequence.append((case, sample))
         print(f"round {i + 1}/{len(rounds)} done", file=sys.stderr)
     results = {case: _summarise(s) for case, s in samples.items() if s}
     report = {"sim_s": SIM_S, "cpu_count": os.cpu_count(), "python": sys.version.split()[0],
               "memory": "growth of peak RSS (ru_maxrss) over the timed part, fresh subprocess per measurement",
               "cases": {case: {"label": LABELS[case], **r} for case, r in results.items()},
-              "ratios": _ratios(results)}
+              "ratios": {**_paired_ratios(sequence), **_ratios(results)}}
     if "rerun" in results:
         tick = results["tick"]["us_per_tick"]
         report["tick_by_tick_cost_us_per_tick"] = tick - results["b1"]["us_per_tick"]
@@ -354,11 +363,29 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _per_sim_s(sample: dict) -> float:
+    return sample["wall_s"] / sample["sim_s"]
+
+
+def _paired_ratios(sequence: list[tuple[str, dict]]) -> dict:
+    """Per case of `PAIRED`, the median over rounds of its wall time per simulated second against the mean of
+    the floor's flown just before and just after it (the headline ratios: the machine's speed drifts, and
+    these pairs share it best), and every round's figure."""
+    paired: dict[str, list[float]] = {}
+    for i, (case, sample) in enumerate(sequence):
+        if case in PAIRED and 0 < i < len(sequence) - 1 and sequence[i - 1][0] == sequence[i + 1][0] == "a":
+            floor = 0.5 * (_per_sim_s(sequence[i - 1][1]) + _per_sim_s(sequence[i + 1][1]))
+            paired.setdefault(case, []).append(_per_sim_s(sample) / floor)
+    out = {f"{case}/a": statistics.median(values) for case, values in paired.items()}
+    out.update({f"{case}/a (each round)": values for case, values in paired.items()})
+    return out
+
+
 def _ratios(results: dict) -> dict:
     a = results["a"]["wall_s_per_sim_s"]
     a_min = results["a"]["wall_s_min"] / results["a"]["sim_s"]
     cases = [case for case in ("b1", "hold", "b2", "c", "fleet") if case in results]
-    ratios = {f"{case}/a": results[case]["wall_s_per_sim_s"] / a for case in cases}
+    ratios = {f"{case}/a (medians apart)": results[case]["wall_s_per_sim_s"] / a for case in cases}
     ratios.update({f"{case}/a (fastest rounds)": results[case]["wall_s_min"] / results[case]["sim_s"] / a_min
                    for case in cases})
     if "paperN" in results:
@@ -392,7 +419,9 @@ def format_table(report: dict) -> str:
         lines.append(f"the tick-by-tick loop above b1: {report['tick_by_tick_cost_us_per_tick']:.1f} us per tick")
         lines.append("sink cost above the tick-by-tick loop, us per tick: " + ", ".join(
             f"{k} {v:.1f}" for k, v in report["sink_cost_us_per_tick"].items()))
-    lines.append("ratios of wall time per simulated second: " + ", ".join(f"{k} = {v:.2f}" for k, v in report["ratios"].items()))
+    lines.append("ratios of wall time per simulated second: " + ", ".join(
+        f"{k} = " + (f"{v:.2f}" if isinstance(v, float) else "[" + ", ".join(f"{x:.2f}" for x in v) + "]")
+        for k, v in report["ratios"].items()))
     return "\n".join(lines)
 
 
