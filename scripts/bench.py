@@ -44,37 +44,38 @@ Usage: python scripts/bench.py [--json PATH] [--reps N] [--other-reps N] [--camp
        python scripts/bench.py --profile      (the per-component profile below, case b1 and c, 20 s)
 
 Profile of case b1 (controller 1 kHz, JSBSim 2 kHz, 20 s; `--profile`, `scripts/bench_profile.py`): each
-component timed in place (CPU time, the timers' own cost subtracted), the glue the rest of the plain flight's
-tick; us per controller tick (share of the tick). "Before" is the loop with the numpy controller (timed by
-wall-clock wrappers then), "round 1" the loop with the compiled controller, "now" the fused tick
-(`cosim.blocks`: with only the recorder watching, the controller's part of the tick is one compiled call),
-all on the 2-core reference machine:
+component timed in place, the timers' own cost subtracted, the glue the rest of the flight's tick; us per
+controller tick (share of the tick). "Before" is the loop with the numpy controller, "round 1" the loop
+with the compiled controller, "round 2" the controller's part of each tick fused into one compiled call,
+all three on the 2-core reference machine (CPU time then); "now" is the JSBSim tick fused whole
+(`cosim.blocks`: the readings packed by name, one compiled call for the rest, four writes, the steps), wall
+time, measured on a slow day of the same kind of machine (a bare JSBSim step 9-10 us against 4.1), so its
+shares are what compares:
 
-    component                          before          round 1         now
-    controller step (RISE + regressor) 32.7 (43 %)      5.4 (19 %)    } 3.7 (13 %)   one compiled call: noise,
-    sensor noise                        3.1 (4 %)       1.4 (5 %)     }              measurement, RISE, clip and
-    recorder (17 channels)              4.2 (5 %)       0.4 (1 %)     }              screen, telemetry, the
-    controller telemetry                 -              0.8 (3 %)     }              recorder's row
-    JSBSim steps (2 per tick)          11.3 (15 %)      8.6 (30 %)      8.8 (32 %)   the floor: 2 x 4 us
-    plant sample (23 properties)        6.9 (9 %)       3.7 (13 %)      3.6 (13 %)   bound getters, one block write
-    set input                           3.1 (4 %)       1.9 (7 %)       1.8 (7 %)    (before: with the wind, gust)
-    bridge glue (the rest)             11.9 (15 %)      6.7 (23 %)      9.7 (35 %)   u_m(t_k+1) in Python (~2.9),
-      divergence check, outputs         1.7 (2 %)        -               -           the states (~2), the loop
-    total                              76.9            28.9            27.7
+    component                          before          round 1         round 2        now
+    controller step (RISE + regressor) 32.7 (43 %)      5.4 (19 %)    } 3.7 (13 %)   } 5.8 (18 %)   one compiled
+    sensor noise                        3.1 (4 %)       1.4 (5 %)     }              }              call: telemetry,
+    recorder (17 channels)              4.2 (5 %)       0.4 (1 %)     }              }              noise, RISE,
+    controller telemetry                 -              0.8 (3 %)     }              }              clip, the row,
+    u_m(t_k+1), du_m/dt                  -               -              2.9 (10 %)   }              the commands
+    JSBSim steps (2 per tick)          11.3 (15 %)      8.6 (30 %)      8.8 (32 %)    19.5 (60 %)   the floor
+    plant sample (23 properties)        6.9 (9 %)       3.7 (13 %)      3.6 (13 %)     2.5 (8 %)    getters by name
+    set input                           3.1 (4 %)       1.9 (7 %)       1.8 (7 %)      0.7 (2 %)    four setters
+    bridge glue (the rest)             11.9 (15 %)      6.7 (23 %)      6.8 (25 %)     3.8 (12 %)   the block's loop
+      divergence check, outputs         1.7 (2 %)        -               -              -
+    total                              76.9            28.9            27.7           32.3
 
-(The glue now holds what the fused call's Python around it costs: the reference input u_m and du_m/dt at
-t_k+1, about 2.9 us, evaluated by the reference model's own functions; the new RISE and flight states, 2 us;
-the stepping around JSBSim's calls, 1.6 us.)
+(Round 2's glue held the new RISE and flight states built every tick, 2 us, and the stepping around JSBSim's
+calls; now those are built once per block of up to 256 ticks. The reference input of a block is computed
+before it by one compiled call, `cosim.tick_ops.ReferenceRows`.)
 
 Case c (paper plant): its two steps per tick went from 32.3 us (RK4 in numpy) to 2.0 us (one compiled ETDRK4
 call each); in round 1 the tick was 19.7 us: controller 5.5, sample 1.8, noise 1.2, telemetry 0.9, set input
-0.5, recorder 0.3, glue 7.5. Now, with only the recorder watching, whole blocks of up to 256 calm ticks are
-one compiled call (`cosim.blocks`) and the tick is 6.8 us of wall time (bench, 60 s): about 3 us the
-reference input evaluated in Python before each block, the rest the compiled block; the gust's 1.3 s fly
-tick by tick at round 1's cost. (`--profile` reports the process's CPU time, 13 us per tick for the 20 s
-paper flight: measured directly, a 20 s paper flight took 7.0 us of wall time and 10.3 us of CPU time per
-tick, so another thread of the process was busy beside the loop; the cause was not pinned down, and the
-wall time of bench is the figure to go by.)
+0.5, recorder 0.3, glue 7.5. Since round 2, with only the recorder watching, whole blocks of up to 256 calm
+ticks are one compiled call (`cosim.blocks`); now their reference input is one compiled call per block too
+(it was about 3 us per tick in Python). `--profile` now, on the slow day: 7.0 us per tick, of which the
+fused blocks 3.2 us (46 %), the gust's 1.3 s flown tick by tick (the components listed, 2.0 us spread over
+the whole flight) and the loop's own Python 1.8 us.
 """
 
 from __future__ import annotations
