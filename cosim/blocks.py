@@ -6,16 +6,16 @@ ticks to `FusedFlight.fly` instead, which runs the very same compiled parts in t
 loop's tick and writes each tick into the recorder's preallocated rows, so the trace is bit for bit the
 one the tick-by-tick loop records (tested):
 - the controller's part of a tick (the noise, the measurement, the RISE kernel, the clip and screen, the
-  telemetry, the recorder's row) is one compiled call, `_control`;
+  telemetry, the recorder's row) is compiled code, `_measured`, the kernel and `_commanded`;
 - on the JSBSim stand-in a block of ticks is a tight Python loop around JSBSim's own calls (`_Workspace.fly`):
-  per tick the raw readings are packed into the workspace (`JSBSimFDM.raw_sampler`), one compiled call (`_jsbsim_tick`: the plant's
-  telemetry, `_control`, JSBSim's normalised commands) does the rest, then the four commands are written
+  per tick the raw readings are packed into the workspace (`JSBSimFDM.raw_sampler`), one compiled call
+  (`_jsbsim_tick`: the plant's telemetry, the controller's part, JSBSim's normalised commands) does the rest, then the four commands are written
   and JSBSim steps (in the gust's wind through the loop's own `_step_plant`, in a block of the gust's
   ticks). What a tick reads and changes lives in one workspace array (`_Workspace`), filled from the
   loop's state before the block and handed back after it, so the call takes few arguments (each costs
   about 0.1 us at every call);
 - on the paper plant whole blocks of ticks are one compiled call (`_fly_block`: the plant's telemetry,
-  `_control`, the plant's steps, tick after tick).
+  the controller's part, the plant's steps, tick after tick).
 
 Ticks are fused (`FusedFlight.block_end`) only when all of this holds, else the loop flies tick by tick:
 - the observers are one `Recorder`, the loop is not paced (`speed` 0);
@@ -53,7 +53,8 @@ from cosim.recorder import Recorder
 
 _TICK_FIELDS = ("t_s", "alpha_rad", "altitude_m", "K", "beta", "phi_norm", "y", "y_ref", "e", "u_cmd", "u_applied")
 _RISE_SLOTS = ("y_m", "u_last", "K", "beta", "phi_norm")
-"""The starts that `_control` reads from `at`: these fields of `Tick.data`, then these slots of a RISE state row."""
+"""The starts that the controller's part reads from `at`: these fields of `Tick.data`, then these slots of a RISE
+state row."""
 _LAT, _LON, _NORTH, _EAST = (TICK_SLICES[name].start for name in ("lat_deg", "lon_deg", "position_ned_m",
                                                                   "position_ned_m"))
 _EAST += 1
@@ -83,7 +84,7 @@ class FusedFlight:
         """Per tick of a block u_m and du_m/dt at t_{k+1}."""
         self._control = (tick.data, tick.y_meas.reshape(1, -1), tick.saturated, draws, power_sum, inv_snr,
                          self._reference.rows, consts, layout, limits, at)
-        """The arguments of `_control` that stay one and the same array through the flight."""
+        """The arguments of the controller's part that stay one and the same array through the flight."""
         self._plant_block = tick.data[PLANT_FIELDS].reshape(1, -1)
         self._calm_until = loop.gust.first_tick(loop.ratio)
 
@@ -236,48 +237,55 @@ class _Workspace:
 
 
 @jit
-def _control(k, j, rows, saturated_rows, row0, draws_start, rise, gains, data, y_meas, saturated, draws, power_sum,
-             inv_snr, reference, rise_consts, layout, limits, at):
-    """The controller's part of tick k, the j-th of its block (`cosim.bridge.Loop._tick` after the plant's
-    sample, the plant's input left to the caller), into `data` (`Tick.data`; `y_meas` (1, m) and
-    `saturated` are the tick's) and the recorder's row `row0 + j`. `reference[j]`: u_m and du_m/dt at
-    t_{k+1}; `limits`: u_min, u_max; `at`: the starts of `_TICK_FIELDS` and `_RISE_SLOTS`. Returns (the tick
-    is suspect, the RISE state array after it)."""
+def _measured(k, rise, data, y_meas, power_sum, inv_snr, draws, at):
+    """The first part of the controller's part of tick k (`cosim.bridge.Loop._tick` after the plant's sample):
+    the noise (`draws` the tick's normals), y_ref, y_meas and e into `data` (`Tick.data`; `y_meas` (1, m) is
+    the tick's); `rise` the RISE state array at tick k; `at`: the starts of `_TICK_FIELDS` and `_RISE_SLOTS`."""
     m = y_meas.shape[1]
-    alpha_at, altitude_at, k_at, beta_at, phi_norm_at, y_at, y_ref_at, e_at, u_cmd_at, u_applied_at = (
-        at[1], at[2], at[3], at[4], at[5], at[6], at[7], at[8], at[9], at[10])
-    y_m_at, u_at, gain_k_at, gain_beta_at, rise_phi_norm_at = at[11], at[12], at[13], at[14], at[15]
-    y = data[y_at:y_at + m]
-    u_applied = data[u_applied_at:u_applied_at + m]
+    y_at, y_ref_at, e_at, y_m_at = at[6], at[7], at[8], at[11]
     y_m = rise[0:1, y_m_at:y_m_at + m]
-    noise = awgn_rows(k, y_m, power_sum, inv_snr, draws[k - draws_start])
-    _measure(y, y_m[0], noise[0], data[y_ref_at:y_ref_at + m], y_meas[0], data[e_at:e_at + m])
-    rise = rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], rise_consts, layout)
-    suspect = _command(rise[0, u_at:u_at + m], limits[0], limits[1], y, data[alpha_at], data[altitude_at],
-                       ALPHA_LIMIT_RAD, data[u_cmd_at:u_cmd_at + m], u_applied, saturated)
+    noise = awgn_rows(k, y_m, power_sum, inv_snr, draws)
+    _measure(data[y_at:y_at + m], y_m[0], noise[0], data[y_ref_at:y_ref_at + m], y_meas[0], data[e_at:e_at + m])
+
+
+@jit
+def _commanded(row, rows, saturated_rows, rise, data, saturated, limits, at):
+    """The rest of it, after the law's step (`rise` its new state array): the command clipped and screened, the
+    gains shown, the tick recorded in `rows[row]`; `limits`: u_min, u_max. Returns whether the tick is
+    suspect. (The law's kernel is called between the two parts by the caller itself: in compiled code each
+    call level that links the kernel optimises it once more, seconds of compile on the first flight.)"""
+    m = saturated.shape[0]
+    alpha_at, altitude_at, k_at, beta_at, phi_norm_at, y_at, u_cmd_at, u_applied_at = (
+        at[1], at[2], at[3], at[4], at[5], at[6], at[9], at[10])
+    u_at, gain_k_at, gain_beta_at, rise_phi_norm_at = at[12], at[13], at[14], at[15]
+    suspect = _command(rise[0, u_at:u_at + m], limits[0], limits[1], data[y_at:y_at + m], data[alpha_at],
+                       data[altitude_at], ALPHA_LIMIT_RAD, data[u_cmd_at:u_cmd_at + m],
+                       data[u_applied_at:u_applied_at + m], saturated)
     for i in range(m):
         data[k_at + i] = rise[0, gain_k_at + i]
         data[beta_at + i] = rise[0, gain_beta_at + i]
     data[phi_norm_at] = rise[0, rise_phi_norm_at]
-    copy_into(rows[row0 + j], data)
-    copy_into(saturated_rows[row0 + j], saturated)
-    return suspect, rise
+    copy_into(rows[row], data)
+    copy_into(saturated_rows[row], saturated)
+    return suspect
 
 
 @jit
 def _fly_block(k0, k1, ratio, control_dt_s, plant_block, x, u_plant, w_down, plant_consts, aux, y_slots, columns,
                rows, saturated_rows, row0, draws_start, rise, gains, data, *fixed):
     """Ticks k0 .. k1 - 1 of `cosim.bridge.Loop._tick` and `_step_plant` on the paper plant (module
-    docstring): per tick the plant's telemetry into `plant_block` (lat/lon left to the caller), `_control`
-    (its arguments from `rows` on), the input, the plant's steps. Returns (ticks flown, the last was
-    suspect, the RISE state array after them)."""
-    at = fixed[-1]
+    docstring): per tick the plant's telemetry into `plant_block` (lat/lon left to the caller), the
+    controller's part (`_measured`, the law's kernel, `_commanded`; `fixed`: `FusedFlight._control`), the
+    input, the plant's steps. Returns (ticks flown, the last was suspect, the RISE state array after them)."""
+    y_meas, saturated, draws, power_sum, inv_snr, reference, rise_consts, layout, limits, at = fixed
     u_applied_at = at[10]
     for k in range(k0, k1):
         j = k - k0
         data[at[0]] = k * control_dt_s
         paper._telemetry(x, plant_consts, aux, plant_block, columns)
-        suspect, rise = _control(k, j, rows, saturated_rows, row0, draws_start, rise, gains, data, *fixed)
+        _measured(k, rise, data, y_meas, power_sum, inv_snr, draws[k - draws_start], at)
+        rise = rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], rise_consts, layout)
+        suspect = _commanded(row0 + j, rows, saturated_rows, rise, data, saturated, limits, at)
         for i in range(u_plant.shape[1]):
             u_plant[0, i] = data[u_applied_at + i]
         if suspect:
@@ -289,11 +297,11 @@ def _fly_block(k0, k1, ratio, control_dt_s, plant_block, x, u_plant, w_down, pla
 
 @jit
 def _jsbsim_tick(k, j, ws, fi, gains, rows, saturated_rows, draws):
-    """Tick k, the j-th of its block, on JSBSim (`_Workspace`: `ws` the floats, `fi` the ints; `gains` the law's
-    packed gains, the very array the controller's own compiled step takes, so the kernel compiles once): the plant's
-    telemetry from the raw readings, the time, `_control` (the saturation flags straight into the recorder's
-    row), JSBSim's four normalised commands into their slot, the count of rows written. Returns whether the
-    tick is suspect."""
+    """Tick k, the j-th of its block, on JSBSim (`_Workspace`: `ws` the floats, `fi` the ints; `gains` the
+    law's packed gains, the very array the controller's own compiled step takes, so the kernel compiles
+    once): the plant's telemetry from the raw readings, the time, the controller's part (`_measured`, the
+    law's kernel, `_commanded`: the saturation flags straight into the recorder's row), JSBSim's four
+    normalised commands into their slot, the count of rows written. Returns whether the tick is suspect."""
     w = fi[3:16]
     at = fi[16:32]
     layout = fi[32:]
@@ -303,11 +311,13 @@ def _jsbsim_tick(k, j, ws, fi, gains, rows, saturated_rows, draws):
     reference = ws[w[5]:w[6]].reshape(((w[6] - w[5]) // (2 * m), 2, m))
     telemetry(ws[w[0]:w[1]], ws[w[6]:w[7]], data)
     data[at[0]] = k * ws[w[10]]
-    saturated = saturated_rows[fi[0] + j]
-    suspect, new = _control(k, j, rows, saturated_rows, fi[0], fi[1], rise, gains, data,
-                            data[_Y_MEAS:_Y_MEAS + m].reshape((1, m)), saturated, draws, ws[w[3]:w[4]].reshape((1, m)),
-                            ws[w[9]:w[10]].reshape((1, m)), reference, ws[w[11]:w[12]], layout,
-                            ws[w[8]:w[9]].reshape((2, m)), at)
+    row = fi[0] + j
+    y_meas = data[_Y_MEAS:_Y_MEAS + m].reshape((1, m))
+    _measured(k, rise, data, y_meas, ws[w[3]:w[4]].reshape((1, m)), ws[w[9]:w[10]].reshape((1, m)),
+              draws[k - fi[1]], at)
+    new = rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], ws[w[11]:w[12]], layout)
+    suspect = _commanded(row, rows, saturated_rows, new, data, saturated_rows[row], ws[w[8]:w[9]].reshape((2, m)),
+                         at)
     copy_rows_into(rise, new)
     commands_norm_into(data[at[10]:at[10] + m], ws[w[7]:w[8]], ws[w[4]:w[5]])
     fi[2] = j + 1
