@@ -103,7 +103,6 @@ class SineExcitation:
         w, dw = self.fade(t_s)
         return w * rate + dw * (self._offset + self._amplitude * math.sin(self.omega_rps * t_s))
 
-
     def rows_args(self) -> tuple[np.ndarray, np.ndarray, float, float]:
         """(offset, amplitude, omega_rps, fade_in_s): what `sine_rows` takes for this excitation."""
         return self._offset, self._amplitude, self.omega_rps, self.fade_in_s

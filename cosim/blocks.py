@@ -85,6 +85,7 @@ class FusedFlight:
         self._control = (tick.data, tick.y_meas.reshape(1, -1), tick.saturated, draws, power_sum, inv_snr,
                          self._reference.rows, consts, layout, limits, at)
         """The arguments of the controller's part that stay one and the same array through the flight."""
+        self._draws = draws  # the noise's block of normals, drawn anew in place
         self._plant_block = tick.data[PLANT_FIELDS].reshape(1, -1)
         self._calm_until = loop.gust.first_tick(loop.ratio)
 
@@ -130,7 +131,7 @@ class FusedFlight:
             loop.show_gust(work.data)  # the gust changes only in the plant's steps
             calm = loop.gust.finished or 0 < k < self._calm_until
             try:
-                return work.fly(k, end, rows, saturated_rows, self._control[3], None if calm else loop)
+                return work.fly(k, end, rows, saturated_rows, self._draws, None if calm else loop)
             finally:  # after a Ctrl-C too: the ticks recorded so far stay recorded
                 self._end_block(k, rise_state, work.unload(saturated_rows), work.rows_written)
         loop.show_gust(tick.data)  # the gust changes only in the plant's steps

@@ -213,6 +213,7 @@ class _CompiledLaw(_ReferenceLaw):
         self._slots = np.array([starts["y_m"], starts["u_last"]], dtype=np.int64)
         self._reference = ReferenceRows(controller.reference, controller.dt_s)
         self._dt = metrics.dt_s
+        self._figures = metrics.compiled_arguments()  # the same arrays through the flight
 
     def state(self, k: int):
         return self.controller.state_after(self._state, self._rise.copy(), k)
@@ -224,7 +225,7 @@ class _CompiledLaw(_ReferenceLaw):
         return _law_tick(k, j, p.y, p.alpha_rad, p.altitude_m, flying, self._rise, self._gains, rows, self._consts,
                          self._layout, self._slots, power_sum, inv_snr, draws[k - start], p.u_min, p.u_max,
                          self.y_ref, self.y_meas, self.e, self.u_cmd, self.u_applied, self.saturated, self.suspect,
-                         self._dt, gust_mps, *self.metrics.compiled_arguments())
+                         self._dt, gust_mps, *self._figures)
 
 
 @jit

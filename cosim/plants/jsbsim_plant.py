@@ -5,8 +5,8 @@ adapter's absolute limits minus the trim, in paper units. Outputs `y = [q, V - V
 the controller rate; all unit conversion to JSBSim's feet and knots stays in `cosim.plants.fdm`.
 
 The per-tick conversions are compiled (`telemetry`, `commands_norm_into`, `commands_norm_rows`,
-`outputs_rows`), so the tick-by-tick loop, its
-fused ticks (`cosim.blocks`) and a fleet (`cosim.fleet`) compute them with the same code.
+`outputs_rows`), so the tick-by-tick loop, its fused ticks (`cosim.blocks`) and a fleet (`cosim.fleet`)
+compute them with the same code.
 """
 
 from __future__ import annotations
@@ -60,12 +60,6 @@ class JSBSimPlant:
         """What `telemetry` needs beside the readings: [trim airspeed m/s, home lat deg, home lon deg,
         cos(home lat), full thrust N]."""
         self._commands = np.zeros(4)
-
-    def commands_norm(self, u_paper: np.ndarray) -> np.ndarray:
-        """JSBSim's normalised commands for the perturbation `u_paper` (4,) from this trim."""
-        out = np.empty(4)
-        commands_norm_into(np.asarray(u_paper, dtype=float), self.trim.u_si, out)
-        return out
 
     def set_input(self, u_paper: np.ndarray) -> None:
         commands_norm_into(u_paper, self.trim.u_si, self._commands)
