@@ -13,8 +13,11 @@ its commands are clipped and applied, the figures are accumulated (`cosim.analys
 and the plant takes its `ratio` steps with its own gust wind. Each step is the single-flight loop's
 (`cosim.bridge.Loop`), in its order, so a flight of a fleet is bit for bit the flight flown alone (with the
 compiled kernel). The controller's part of the tick, for the whole group, is one compiled call
-(`_CompiledLaw`), or the controller's own step where the kernel is not in use (`_ReferenceLaw`); on JSBSim
-what remains per flight is four property writes, the steps and six property reads.
+(`cosim.fleet_law.CompiledLaw`), or the controller's own step where the kernel is not in use
+(`ReferenceLaw`); on JSBSim what remains per flight is four property writes, the steps and six property
+reads. On the paper plant, with no flight traced, the calm ticks between the ends of flights and the gusts
+are fused into blocks of up to `cosim.tick_ops.BLOCK_TICKS`, each one compiled call (`CompiledLaw.fly`):
+the same figures, bit for bit (tested).
 
 A flight that diverges (`cosim.bridge.divergence_reason`) stops alone at that tick: its figures so far
 are kept and the others fly on; its row in the batch controller is still stepped (with its last outputs),
@@ -31,19 +34,19 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
-from cosim.aircraft import ALPHA_LIMIT_RAD, load_linear_model, start_point
-from cosim.analysis.metrics import FleetMetrics, update_figures
-from cosim.compiled import jit
+from cosim.aircraft import load_linear_model, start_point
+from cosim.analysis.metrics import FleetMetrics
 from cosim.bridge import divergence_reason, steps_in_wind
 from cosim.config import FlightConfig
 from cosim.environment.gust import GustTracker
-from cosim.environment.noise import SensorNoise, awgn_rows
+from cosim.environment.noise import SensorNoise
 from cosim.errors import SettingError, SimulationError
+from cosim.fleet_law import CompiledLaw, ReferenceLaw
 from cosim.flight import build_controller, build_plant, controller_gains
 from cosim.observer import PLANT_FIELDS, TICK_SLICES, Outcome, RunInfo, Tick
 from cosim.plants.paper import PaperFleet
 from cosim.recorder import Recorder, Recording
-from cosim.tick_ops import ReferenceRows, clip_and_screen_rows, copy_rows_into, measure, rise_step
+from cosim.tick_ops import BLOCK_TICKS
 
 SHARED = ("plant", "aircraft", "control_rate_hz", "fdm_rate_hz", "controller", "effective_anti_windup")
 """Settings every flight of a fleet must share: one plant model, one clock, one control law."""
@@ -124,7 +127,7 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
     shared = (planes.u_min == planes.u_min[0]).all() and (planes.u_max == planes.u_max[0]).all()
     limits = (planes.u_min[0], planes.u_max[0]) if shared else (planes.u_min, planes.u_max)  # one row when one
     controller = build_controller(first, model, *limits)
-    law = (_CompiledLaw if controller.implementation == "compiled" else _ReferenceLaw)(
+    law = (CompiledLaw if controller.implementation == "compiled" else ReferenceLaw)(
         controller, controller.initial_state(planes.y.copy(), tuple(c.gains for c in configs)),
         SensorNoise(np.array([c.snr_db for c in configs]), [c.seed for c in configs]), FleetMetrics(configs), planes)
     n_ticks = [c.n_ticks for c in configs]
@@ -145,10 +148,16 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
 
     dt = first.control_dt_s
     u, u_applied = law.u_cmd, law.u_applied
+    n_max = max(n_ticks)
+    ends = sorted(ending)
     wall0 = time.perf_counter()
+    k = 0
     with np.errstate(all="ignore"):  # a diverged flight's row may hold inf or NaN until the others land
-        for k in range(max(n_ticks)):
-            n_suspect = law.tick(k, flying, gust_mps)
+        while k < n_max:
+            end = k + 1
+            if not traced.rows:  # fused ticks: to the next end of a flight at most, and while the steps are calm
+                end = min(law.block_end(k), planes.calm_end(k, still), next(t for t in ends if t > k))
+            last, n_suspect = law.fly(k, end, flying, gust_mps)
             if traced.rows:
                 traced.record(k, k * dt, law.y_meas, law.y_ref, law.e, u, u_applied, law.saturated,
                               controller.telemetry(law.state(k + 1)), gusts)
@@ -156,102 +165,21 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
                 why = divergence_reason(planes.y[i].tolist() + u[i].tolist(), float(planes.alpha_rad[i]),
                                         float(planes.altitude_m[i]))
                 if why:
-                    stop(i, Outcome("diverged", f"diverged at t = {k * dt:.3f} s: {why}", k + 1))
-            for i in ending.get(k + 1, ()):
+                    stop(i, Outcome("diverged", f"diverged at t = {last * dt:.3f} s: {why}", last + 1))
+            for i in ending.get(last + 1, ()):
                 if flying[i]:
-                    stop(i, Outcome("completed", "", k + 1))
+                    stop(i, Outcome("completed", "", last + 1))
             if not still:
                 break
-            planes.fly(k, u_applied, still, gusts, gust_mps)
+            planes.fly(last, u_applied, still, gusts, gust_mps)
             if progress is not None:
-                progress(k)
+                for j in range(k, last + 1):
+                    progress(j)
+            k = last + 1
     wall_s = time.perf_counter() - wall0
     recordings = traced.finish(outcomes)
     return [FleetFlight(c, o, law.metrics.summary(i, c, o, wall_s), recordings.get(i))
             for i, (c, o) in enumerate(zip(configs, outcomes))], wall_s
-
-
-class _ReferenceLaw:
-    """The controller's part of a fleet's tick, for every flight (rows): the noise, the measurement, the law's
-    step, the clip and screen, the figures. This one calls the controller's own step (the reference, when
-    the compiled kernel is not in use); `_CompiledLaw` is the same tick as one compiled call. `planes` holds
-    the tick's `y` (N, 4), `alpha_rad` and `altitude_m` (N,); the tick's outputs are the arrays below."""
-
-    def __init__(self, controller, state, noise: SensorNoise, metrics: FleetMetrics, planes) -> None:
-        self.controller, self._state, self.noise, self.metrics, self.planes = controller, state, noise, metrics, planes
-        n = planes.y.shape[0]
-        self.y_ref, self.y_meas, self.e, self.u_cmd, self.u_applied = (np.zeros((n, 4)) for _ in range(5))
-        self.saturated, self.suspect = np.zeros((n, 4), dtype=bool), np.zeros(n, dtype=bool)
-
-    def state(self, k: int):
-        """The law's state at tick `k` (the tick after the last one flown)."""
-        return self._state
-
-    def tick(self, k: int, flying: np.ndarray, gust_mps: np.ndarray) -> int:
-        """Tick k of the flights `flying`; `gust_mps` the gusts' magnitudes after the last steps. Returns
-        how many flights are suspect (`clip_and_screen_rows`)."""
-        p, controller = self.planes, self.controller
-        self.y_ref[:] = controller.reference_output(self._state)
-        self.y_meas[:] = p.y + self.noise.sample(k, self.y_ref)
-        self.e[:] = p.y - self.y_ref
-        self.u_cmd[:], self._state = controller.step(self._state, self.y_meas)
-        n_suspect = clip_and_screen_rows(self.u_cmd, p.u_min, p.u_max, p.y, p.alpha_rad, p.altitude_m, flying,
-                                         ALPHA_LIMIT_RAD, self.u_applied, self.saturated, self.suspect)
-        self.metrics.update(k, self.e, self.u_applied, self.saturated, gust_mps, flying)
-        return n_suspect
-
-
-class _CompiledLaw(_ReferenceLaw):
-    """`_ReferenceLaw`'s tick as one compiled call (`_law_tick`), the law's state kept in one array that the
-    call updates in place, and the reference input evaluated a block of ticks ahead (`ReferenceRows`)."""
-
-    def __init__(self, controller, state, noise: SensorNoise, metrics: FleetMetrics, planes) -> None:
-        super().__init__(controller, state, noise, metrics, planes)  # the state stays the first tick's
-        self._rise = state.data.copy()
-        self._gains = controller.gains_rows(state)
-        self._consts, self._layout, starts = controller.kernel_arguments()
-        self._slots = np.array([starts["y_m"], starts["u_last"]], dtype=np.int64)
-        self._reference = ReferenceRows(controller.reference, controller.dt_s)
-        self._dt = metrics.dt_s
-        self._figures = metrics.compiled_arguments()  # the same arrays through the flight
-
-    def state(self, k: int):
-        return self.controller.state_after(self._state, self._rise.copy(), k)
-
-    def tick(self, k: int, flying: np.ndarray, gust_mps: np.ndarray) -> int:
-        p = self.planes
-        rows, j = self._reference.at(k + 1)
-        draws, start, power_sum, inv_snr = self.noise.arrays_at(k)
-        return _law_tick(k, j, p.y, p.alpha_rad, p.altitude_m, flying, self._rise, self._gains, rows, self._consts,
-                         self._layout, self._slots, power_sum, inv_snr, draws[k - start], p.u_min, p.u_max,
-                         self.y_ref, self.y_meas, self.e, self.u_cmd, self.u_applied, self.saturated, self.suspect,
-                         self._dt, gust_mps, *self._figures)
-
-
-@jit
-def _law_tick(k, j, y, alpha_rad, altitude_m, flying, rise, gains, reference, consts, layout, slots, power_sum,
-              inv_snr, draws, u_min, u_max, y_ref, y_meas, e, u_cmd, u_applied, saturated, suspect, dt, gust_mps,
-              bounds, sums, counts):
-    """`_ReferenceLaw.tick` for rows of flights, with the compiled kernel: `rise` (N, width) the law's states,
-    updated in place; `reference[j]` u_m and du_m/dt at t_{k+1}; `slots` the starts of y_m and u_last in a
-    state row. Returns how many flights are suspect."""
-    m = y.shape[1]
-    y_m_at, u_at = slots[0], slots[1]
-    for i in range(y.shape[0]):
-        for c in range(m):
-            y_ref[i, c] = rise[i, y_m_at + c]
-    noise = awgn_rows(k, y_ref, power_sum, inv_snr, draws)
-    for i in range(y.shape[0]):
-        measure(y[i], y_ref[i], noise[i], y_ref[i], y_meas[i], e[i])
-    new = rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], consts, layout)
-    copy_rows_into(rise, new)
-    for i in range(y.shape[0]):
-        for c in range(m):
-            u_cmd[i, c] = new[i, u_at + c]
-    n_suspect = clip_and_screen_rows(u_cmd, u_min, u_max, y, alpha_rad, altitude_m, flying, ALPHA_LIMIT_RAD,
-                                     u_applied, saturated, suspect)
-    update_figures(k, dt, e, u_applied, saturated, gust_mps, flying, bounds, sums, counts)
-    return n_suspect
 
 
 class _PaperFleet:
@@ -267,6 +195,7 @@ class _PaperFleet:
         self.u_min, self.u_max = np.tile(self.plant.u_min, (n, 1)), np.tile(self.plant.u_max, (n, 1))
         self._w_down = np.zeros((n, self.ratio))
         self._windy = [False] * n  # a row of _w_down may be nonzero
+        self._gusts = gusts
         self._gusty = [(i, g.first_tick(self.ratio)) for i, g in enumerate(gusts) if g.gust is not None]
         """(flight, the first tick whose steps may meet its gust) of the gusts still to pass"""
         self._read()
@@ -292,10 +221,24 @@ class _PaperFleet:
             elif self._windy[i]:
                 w[i] = 0.0
                 self._windy[i] = False
-        if self._gusty and k >= self._gusty[0][1]:
-            self._gusty = [(i, first) for i, first in self._gusty if not gusts[i].finished]
+        if self._gusty and k >= self._gusty[0][1]:  # a passed gust's wind is cleared at the next tick, then it goes
+            self._gusty = [(i, first) for i, first in self._gusty if self._windy[i] or not gusts[i].finished]
         self.plant.advance(w)
         self._read()
+
+    def calm_end(self, k: int, flying: list[int]) -> int:
+        """The end (exclusive) of the ticks from `k` on whose steps are calm for every flight, but for the
+        last tick's (the loop's own: `CompiledLaw.fly`): k + 1 while a gust blows or its wind is still set."""
+        if any(self._windy):
+            return k + 1
+        firsts = [first for i, first in self._gusty if i in flying and not self._gusts[i].finished]
+        return max(k, min(firsts)) + 1 if firsts else k + BLOCK_TICKS
+
+    def calm_step_arguments(self) -> tuple:
+        """What `cosim.fleet_law._paper_block` passes to the plant's steps: `PaperFleet.compiled_arguments`
+        with a calm wind (N, steps of a tick) in place of the inputs' slot."""
+        x, u, consts, aux, y_slots = self.plant.compiled_arguments()
+        return x, u, np.zeros_like(self._w_down), consts, aux, y_slots
 
     def telemetry(self, out: np.ndarray, rows: Sequence[int]) -> None:
         """The flights' blocks of `Tick.data` (`PLANT_FIELDS`) into `out` (N, width): all of them, in one
@@ -342,6 +285,14 @@ class _JSBSimFleet:
 
     def _split(self) -> None:
         self._outputs_rows(self._raw, self._trim_y, self._state_si, self.y)
+
+    def calm_end(self, k: int, flying: list[int]) -> int:
+        """k + 1: a JSBSim fleet flies tick by tick (`_PaperFleet.calm_end`)."""
+        return k + 1
+
+    def calm_step_arguments(self) -> None:
+        """None: no compiled steps (`_PaperFleet.calm_step_arguments`)."""
+        return None
 
     def fly(self, k: int, u_applied: np.ndarray, flying: list[int], gusts: list[GustTracker],
             gust_mps: np.ndarray) -> None:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from controller import RiseGains
-from cosim import fleet
+from cosim import fleet, fleet_law
 from cosim.analysis.metrics import summarize
 from cosim.config import FlightConfig
 from cosim.environment.gust import CosineGust
@@ -50,6 +50,41 @@ def test_jsbsim_fleet_flights_are_the_flights_flown_alone_bit_for_bit(monkeypatc
     configs = [dataclasses.replace(JSBSIM, seed=3), dataclasses.replace(JSBSIM, seed=4, turbulence="light"),
                dataclasses.replace(JSBSIM, seed=5, gust=None)]
     _assert_same_recordings(fleet.fly_fleet(configs, traces=range(3)), configs)
+
+
+def test_a_gust_that_passes_within_the_flight_leaves_the_flights_those_flown_alone():
+    # four gust lengths, so that the gusts end at either FDM step of a tick: with 5.008 m the fleet once
+    # kept the last tick's wind for one step more than the flight alone (measured)
+    configs = [dataclasses.replace(PAPER, duration_s=1.2, seed=i, gust=CosineGust(start_s=0.5, length_m=length_m))
+               for i, length_m in enumerate((5.0, 5.004, 5.008, 5.012))]
+    _assert_same_recordings(fleet.fly_fleet(configs, traces=range(4)), configs)
+
+
+def test_fused_ticks_give_the_figures_of_the_ticks_flown_one_by_one(monkeypatch):
+    # untraced, a paper fleet fuses its calm ticks into blocks (`cosim.fleet_law`); a traced flight makes its
+    # group fly tick by tick. Flights of two lengths, one that diverges, gusts that pass, one without
+    configs = [dataclasses.replace(c, duration_s=2.5, steady_window_s=1.0) for c in _paper_flights()]
+    configs[0] = dataclasses.replace(configs[0], duration_s=2.0)
+    unstable = dataclasses.replace(RiseGains.paper(), K=(1500.0,) * 4)  # diverges (see the next test)
+    configs.append(dataclasses.replace(configs[1], seed=7, gains=unstable))
+    blocks = []
+    fly_block = fleet_law._paper_block
+
+    def spy(k0, k1, *args):
+        blocks.append(k1 - k0)
+        return fly_block(k0, k1, *args)
+
+    monkeypatch.setattr(fleet_law, "_paper_block", spy)
+    fused = fleet.fly_fleet(configs)
+    assert max(blocks) > 1
+    blocks.clear()
+    by_tick = fleet.fly_fleet(configs, traces=[0])
+    assert set(blocks) == {1}
+    assert [f.outcome.status for f in fused.flights] == ["completed", "completed", "completed", "diverged"]
+    for a, b in zip(fused.flights, by_tick.flights):
+        assert a.outcome == b.outcome
+        timeless = {"wall_s": 0, "realtime_factor": 0}
+        assert {**a.summary, **timeless} == {**b.summary, **timeless}  # bit for bit, but for the wall time
 
 
 def test_a_diverged_flight_stops_alone_and_keeps_its_figures():

@@ -106,6 +106,11 @@ class PaperFleet:
         """Inputs (N, 4) held from the next step on."""
         self._u[:] = u_paper
 
+    def compiled_arguments(self) -> tuple:
+        """What a compiled loop passes to `_advance` (beside the wind) and `_telemetry`: x (N, 8), the inputs
+        held (N, 4; `set_inputs` writes them), the constants, the aux (N, width) and the output slots."""
+        return self.x, self._u, self._consts, self._aux, _Y_SLOTS
+
     def advance(self, w_down_mps: np.ndarray) -> None:
         """Steps with the vertical wind `w_down_mps` (N, steps) m/s: column j over the j-th step."""
         _advance(self.x, self._u, w_down_mps, self._consts, self._aux, _Y_SLOTS)
@@ -148,8 +153,8 @@ class PaperPlant:
         `step` and `sample` do: x (1, 8), the inputs held (1, 4), the wind (1, 1), the constants, the
         aux (1, width), the output slots and the telemetry columns; `set_input` and `set_wind_ned_mps`
         write the inputs and the wind."""
-        f = self.fleet
-        return f.x, f._u, self._w, f._consts, f._aux, _Y_SLOTS, _TELEMETRY_COLUMNS
+        x, u, consts, aux, y_slots = self.fleet.compiled_arguments()
+        return x, u, self._w, consts, aux, y_slots, _TELEMETRY_COLUMNS
 
     @property
     def x(self) -> np.ndarray:

@@ -1,0 +1,162 @@
+"""The controller's part of a fleet's tick, for every flight of a lockstep group (`cosim.fleet`).
+
+Per tick and flight (rows): y_ref from the law's state, the noise, y_meas and e, the law's step, the clip
+and screen, the figures (`cosim.analysis.metrics.update_figures`). `ReferenceLaw` calls the controller's
+own step (the reference, when the compiled kernel is not in use); `CompiledLaw` is the same tick as one
+compiled call, the law's state kept in one array that the call updates in place and the reference input
+evaluated a block of ticks ahead (`cosim.tick_ops.ReferenceRows`).
+
+On the paper plant `CompiledLaw.fly` fuses a block of ticks into one compiled call (`_paper_block`): the
+law's part of each tick and, between the ticks, the plant's calm steps (`cosim.plants.paper._advance`), the
+very calls the fleet's loop makes, in its order, so the figures are bit for bit those of the ticks flown one
+by one (tested). The last tick of a block is left to the loop after the law's part: its screen, the
+flights that end, its plant steps (with a gust's wind) are the loop's. `ReferenceLaw` and JSBSim fleets fly
+blocks of one tick.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cosim.aircraft import ALPHA_LIMIT_RAD
+from cosim.analysis.metrics import FleetMetrics, update_figures
+from cosim.compiled import jit
+from cosim.environment.noise import SensorNoise, awgn_rows
+from cosim.plants import paper
+from cosim.tick_ops import BLOCK_TICKS, ReferenceRows, clip_and_screen_rows, copy_rows_into, measure, rise_step
+
+
+class ReferenceLaw:
+    """The law's part of a fleet's ticks (module docstring) by the controller's own step. `planes` holds the
+    tick's `y` (N, 4), `alpha_rad` and `altitude_m` (N,); the tick's outputs are the arrays below."""
+
+    def __init__(self, controller, state, noise: SensorNoise, metrics: FleetMetrics, planes) -> None:
+        self.controller, self._state, self.noise, self.metrics, self.planes = controller, state, noise, metrics, planes
+        n = planes.y.shape[0]
+        self.y_ref, self.y_meas, self.e, self.u_cmd, self.u_applied = (np.zeros((n, 4)) for _ in range(5))
+        self.saturated, self.suspect = np.zeros((n, 4), dtype=bool), np.zeros(n, dtype=bool)
+
+    def state(self, k: int):
+        """The law's state at tick `k` (the tick after the last one flown)."""
+        return self._state
+
+    def block_end(self, k: int) -> int:
+        """The end (exclusive) of the ticks from `k` that `fly` may fuse; k + 1 when it flies one."""
+        return k + 1
+
+    def fly(self, k: int, end: int, flying: np.ndarray, gust_mps: np.ndarray) -> tuple[int, int]:
+        """Ticks k .. end - 1 (`block_end` at most) of the flights `flying`; `gust_mps` the gusts' magnitudes
+        after the last steps. The last tick flown gets only the law's part. Returns (the last tick flown,
+        how many flights it found suspect: `clip_and_screen_rows`); a block stops at a suspect tick."""
+        p, controller = self.planes, self.controller
+        self.y_ref[:] = controller.reference_output(self._state)
+        self.y_meas[:] = p.y + self.noise.sample(k, self.y_ref)
+        self.e[:] = p.y - self.y_ref
+        self.u_cmd[:], self._state = controller.step(self._state, self.y_meas)
+        n_suspect = clip_and_screen_rows(self.u_cmd, p.u_min, p.u_max, p.y, p.alpha_rad, p.altitude_m, flying,
+                                         ALPHA_LIMIT_RAD, self.u_applied, self.saturated, self.suspect)
+        self.metrics.update(k, self.e, self.u_applied, self.saturated, gust_mps, flying)
+        return k, n_suspect
+
+
+class CompiledLaw(ReferenceLaw):
+    """`ReferenceLaw`'s ticks by compiled calls (module docstring): `_law_tick` per tick, or on the paper plant
+    (`planes.plant` a `PaperFleet`) `_paper_block` per block."""
+
+    def __init__(self, controller, state, noise: SensorNoise, metrics: FleetMetrics, planes) -> None:
+        super().__init__(controller, state, noise, metrics, planes)  # the state stays the first tick's
+        self._rise = state.data.copy()
+        consts, layout, starts = controller.kernel_arguments()
+        slots = np.array([starts["y_m"], starts["u_last"]], dtype=np.int64)
+        self._reference = ReferenceRows(controller.reference, controller.dt_s)
+        self._flow = (self._rise, controller.gains_rows(state), consts, layout, slots)
+        """The law's arguments that stay the same arrays through the flight, after the tick's."""
+        self._out = (self.y_ref, self.y_meas, self.e, self.u_cmd, self.u_applied, self.saturated, self.suspect,
+                     metrics.dt_s, *metrics.compiled_arguments())
+        self._steps = planes.calm_step_arguments()
+        """The paper plant's arrays for `_paper_block` (None: a JSBSim fleet, tick by tick)."""
+
+    def state(self, k: int):
+        return self.controller.state_after(self._state, self._rise.copy(), k)
+
+    def block_end(self, k: int) -> int:
+        """On the paper plant: within the reference input's rows and the noise's block of draws."""
+        if self._steps is None:
+            return k + 1
+        _, j = self._reference.at(k + 1)
+        draws, start, _, _ = self.noise.arrays_at(k)
+        return min(k + BLOCK_TICKS - j, start + draws.shape[0])
+
+    def fly(self, k: int, end: int, flying: np.ndarray, gust_mps: np.ndarray) -> tuple[int, int]:
+        p = self.planes
+        rows, j = self._reference.at(k + 1)
+        draws, start, power_sum, inv_snr = self.noise.arrays_at(k)
+        tick = (p.y, p.alpha_rad, p.altitude_m, flying, gust_mps, p.u_min, p.u_max, power_sum, inv_snr)
+        if self._steps is None:
+            return k, _law_tick(k, draws[k - start], rows[j], *tick, *self._flow, *self._out)
+        flown, n_suspect = _paper_block(k, end, j, start, draws, rows, *tick, *self._flow, *self._out, *self._steps)
+        return k + flown - 1, n_suspect
+
+
+@jit
+def _law_tick(k, draws, reference, y, alpha_rad, altitude_m, flying, gust_mps, u_min, u_max, power_sum, inv_snr,
+              rise, gains, consts, layout, slots, y_ref, y_meas, e, u_cmd, u_applied, saturated, suspect, dt,
+              bounds, sums, counts):
+    """`ReferenceLaw.fly` for one tick k of every row, with the compiled kernel: `draws` (N, 4) the tick's
+    normals, `reference` (2, m) u_m and du_m/dt at t_{k+1}; `rise` (N, width) the law's states, updated in
+    place; `slots` the starts of y_m and u_last in a state row. Returns how many flights are suspect."""
+    _law_inputs(k, draws, y, power_sum, inv_snr, rise, slots, y_ref, y_meas, e)
+    new = rise_step(k, rise, gains, y_meas, reference[0:1], reference[1:2], consts, layout)
+    return _law_outputs(k, new, y, alpha_rad, altitude_m, flying, gust_mps, u_min, u_max, rise, slots, u_cmd,
+                        u_applied, saturated, suspect, dt, bounds, sums, counts, e)
+
+
+@jit
+def _paper_block(k0, k1, j0, draws_start, draws, reference, y, alpha_rad, altitude_m, flying, gust_mps, u_min, u_max,
+                 power_sum, inv_snr, rise, gains, consts, layout, slots, y_ref, y_meas, e, u_cmd, u_applied,
+                 saturated, suspect, dt, bounds, sums, counts, x, u_plant, w_down, plant_consts, aux, y_slots):
+    """`_law_tick` for ticks k0 .. k1 - 1, with the paper plant's calm steps between them (module docstring):
+    `draws[k - draws_start]` tick k's normals, `reference[j0 + k - k0]` its u_m and du_m/dt at t_{k+1}; the
+    plant's arrays those of `PaperFleet`, its wind `w_down` zero. Returns (ticks flown, how many flights the
+    last one found suspect); the last tick's plant steps are not taken."""
+    for k in range(k0, k1):
+        j = j0 + k - k0
+        _law_inputs(k, draws[k - draws_start], y, power_sum, inv_snr, rise, slots, y_ref, y_meas, e)
+        new = rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], consts, layout)
+        n_suspect = _law_outputs(k, new, y, alpha_rad, altitude_m, flying, gust_mps, u_min, u_max, rise, slots,
+                                 u_cmd, u_applied, saturated, suspect, dt, bounds, sums, counts, e)
+        if n_suspect or k == k1 - 1:
+            return k - k0 + 1, n_suspect
+        copy_rows_into(u_plant, u_applied)
+        paper._advance(x, u_plant, w_down, plant_consts, aux, y_slots)
+    return k1 - k0, 0
+
+
+@jit
+def _law_inputs(k, draws, y, power_sum, inv_snr, rise, slots, y_ref, y_meas, e):
+    """The tick's y_ref (the reference model's outputs, from the law's states), noise, y_meas and e."""
+    m = y.shape[1]
+    y_m_at = slots[0]
+    for i in range(y.shape[0]):
+        for c in range(m):
+            y_ref[i, c] = rise[i, y_m_at + c]
+    noise = awgn_rows(k, y_ref, power_sum, inv_snr, draws)
+    for i in range(y.shape[0]):
+        measure(y[i], y_ref[i], noise[i], y_ref[i], y_meas[i], e[i])
+
+
+@jit
+def _law_outputs(k, new, y, alpha_rad, altitude_m, flying, gust_mps, u_min, u_max, rise, slots, u_cmd, u_applied,
+                 saturated, suspect, dt, bounds, sums, counts, e):
+    """After the law's step (`new` its states): the states kept, the commands clipped and screened, the
+    figures. Returns how many flights are suspect."""
+    copy_rows_into(rise, new)
+    m = y.shape[1]
+    u_at = slots[1]
+    for i in range(y.shape[0]):
+        for c in range(m):
+            u_cmd[i, c] = new[i, u_at + c]
+    n_suspect = clip_and_screen_rows(u_cmd, u_min, u_max, y, alpha_rad, altitude_m, flying, ALPHA_LIMIT_RAD,
+                                     u_applied, saturated, suspect)
+    update_figures(k, dt, e, u_applied, saturated, gust_mps, flying, bounds, sums, counts)
+    return n_suspect
