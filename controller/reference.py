@@ -236,17 +236,23 @@ class ReferencePropagator:
 def signal_rms(reference: ReferenceModel, dt_s: float = 0.01, settle_s: float = 20.0,
                window_s: float = 40.0) -> np.ndarray:
     """RMS of the regressor signals w = [dx_m/dt (n); du_m/dt (m)] along the reference trajectory from
-    x_m = 0, over `[settle_s, settle_s + window_s]` (s). The defaults let the paper's slowest reference
-    mode (-0.8 /s) settle to e^-16 and cover six periods of its 1 rad/s input."""
-    prop = ReferencePropagator(reference, dt_s)
-    x = np.zeros(reference.n_states)
+    x_m = 0, over `[settle_s, settle_s + window_s]` (s), sampled every `dt_s`. The defaults let the paper's
+    slowest reference mode (-0.8 /s) settle to e^-16 and cover six periods of its 1 rad/s input.
+
+    The trajectory is `ReferencePropagator`'s, x_k+1 = Phi x_k + c_k with c_k the input's part of step k,
+    summed for all k at once as a prefix scan (x_k = sum_j Phi^j c_k-1-j, doubling the terms each pass)
+    rather than step by step; the two agree to rounding (tested)."""
+    n = reference.n_states
+    matrix = ReferencePropagator(reference, dt_s).matrix
     n_settle, n_total = int(round(settle_s / dt_s)), int(round((settle_s + window_s) / dt_s))
-    power = np.zeros(reference.n_states + reference.n_outputs)
-    for k in range(n_total):
-        t0, t1 = k * dt_s, (k + 1) * dt_s
-        u0, du0 = reference.u_m(t0), reference.u_m_rate(t0)
-        if k >= n_settle:
-            w = np.concatenate((reference.A_m @ x + reference.B_m @ u0, du0))
-            power += w * w
-        x = prop.advance(x, u0, du0, reference.u_m(t1), reference.u_m_rate(t1))
-    return np.sqrt(power / (n_total - n_settle))
+    times = [k * dt_s for k in range(n_total)]
+    u = np.array([reference.u_m(t) for t in times])
+    du = np.array([reference.u_m_rate(t) for t in times])
+    x = np.zeros((n_total, n))  # x[k] = x_m at t = k dt_s
+    x[1:] = np.hstack((u[:-1], du[:-1], u[1:], du[1:])) @ matrix[:, n:].T  # c_k-1
+    power, shift = matrix[:, :n], 1
+    while shift < n_total:  # each x[k] sums the terms j < shift; the right side is taken before the update
+        x[shift:] += x[:-shift] @ power.T
+        power, shift = power @ power, 2 * shift
+    w = np.hstack((x[n_settle:] @ reference.A_m.T + u[n_settle:] @ reference.B_m.T, du[n_settle:]))
+    return np.sqrt((w * w).sum(axis=0) / (n_total - n_settle))

@@ -15,9 +15,9 @@ and the plant takes its `ratio` steps with its own gust wind. Each step is the s
 compiled kernel). The controller's part of the tick, for the whole group, is one compiled call
 (`cosim.fleet_law.CompiledLaw`), or the controller's own step where the kernel is not in use
 (`ReferenceLaw`); on JSBSim what remains per flight is four property writes, the steps and six property
-reads. On the paper plant, with no flight traced, the calm ticks between the ends of flights and the gusts
-are fused into blocks of up to `cosim.tick_ops.BLOCK_TICKS`, each one compiled call (`CompiledLaw.fly`):
-the same figures, bit for bit (tested).
+reads. On the paper plant, with no flight traced, the ticks between the ends of flights are fused into
+blocks of up to `cosim.tick_ops.BLOCK_TICKS`, each one compiled call (`CompiledLaw.fly`): the same figures,
+bit for bit (tested).
 
 A flight that diverges (`cosim.bridge.divergence_reason`) stops alone at that tick: its figures so far
 are kept and the others fly on; its row in the batch controller is still stepped (with its last outputs),
@@ -38,7 +38,7 @@ from cosim.aircraft import load_linear_model, start_point
 from cosim.analysis.metrics import FleetMetrics
 from cosim.bridge import divergence_reason, steps_in_wind
 from cosim.config import FlightConfig
-from cosim.environment.gust import GustTracker
+from cosim.environment.gust import GustTracker, vertical_winds_rows
 from cosim.environment.noise import SensorNoise
 from cosim.errors import SettingError, SimulationError
 from cosim.fleet_law import CompiledLaw, ReferenceLaw
@@ -46,7 +46,6 @@ from cosim.flight import build_controller, build_plant, controller_gains
 from cosim.observer import PLANT_FIELDS, TICK_SLICES, Outcome, RunInfo, Tick
 from cosim.plants.paper import PaperFleet
 from cosim.recorder import Recorder, Recording
-from cosim.tick_ops import BLOCK_TICKS
 
 SHARED = ("plant", "aircraft", "control_rate_hz", "fdm_rate_hz", "controller", "effective_anti_windup")
 """Settings every flight of a fleet must share: one plant model, one clock, one control law."""
@@ -155,8 +154,8 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
     with np.errstate(all="ignore"):  # a diverged flight's row may hold inf or NaN until the others land
         while k < n_max:
             end = k + 1
-            if not traced.rows:  # fused ticks: to the next end of a flight at most, and while the steps are calm
-                end = min(law.block_end(k), planes.calm_end(k, still), next(t for t in ends if t > k))
+            if not traced.rows:  # fused ticks: to the next end of a flight at most
+                end = min(law.block_end(k), next(t for t in ends if t > k))
             last, n_suspect = law.fly(k, end, flying, gust_mps)
             if traced.rows:
                 traced.record(k, k * dt, law.y_meas, law.y_ref, law.e, u, u_applied, law.saturated,
@@ -171,7 +170,7 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
                     stop(i, Outcome("completed", "", last + 1))
             if not still:
                 break
-            planes.fly(last, u_applied, still, gusts, gust_mps)
+            planes.fly(last, u_applied, flying, still, gust_mps)
             if progress is not None:
                 for j in range(k, last + 1):
                     progress(j)
@@ -184,7 +183,8 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
 
 class _PaperFleet:
     """The flights on one batched paper plant. `y` (N, 4), `alpha_rad`, `altitude_m`, `airspeed_mps` (N,)
-    are the flights' state at the current tick."""
+    are the flights' state at the current tick. The gusts' trackers keep their states in the rows of one
+    array, which the tick's compiled winds update (`cosim.environment.gust.vertical_winds_rows`)."""
 
     def __init__(self, configs: Sequence[FlightConfig], model, gusts: list[GustTracker]) -> None:
         first = configs[0]
@@ -194,51 +194,30 @@ class _PaperFleet:
         n = len(configs)
         self.u_min, self.u_max = np.tile(self.plant.u_min, (n, 1)), np.tile(self.plant.u_max, (n, 1))
         self._w_down = np.zeros((n, self.ratio))
-        self._windy = [False] * n  # a row of _w_down may be nonzero
-        self._gusts = gusts
-        self._gusty = [(i, g.first_tick(self.ratio)) for i, g in enumerate(gusts) if g.gust is not None]
-        """(flight, the first tick whose steps may meet its gust) of the gusts still to pass"""
-        self._read()
-
-    def _read(self) -> None:
-        s = self.plant.flight_state  # [y (4), airspeed_mps, alpha_rad, altitude_m]
+        self._gust_constants = np.array([g.constants() for g in gusts])
+        self._gust_state = np.zeros((n, 2))
+        for g, row in zip(gusts, self._gust_state):
+            g.adopt_state(row)
+        s = self.plant.flight_state  # [y (4), airspeed_mps, alpha_rad, altitude_m], updated by the steps
         self.y, self.airspeed_mps, self.alpha_rad, self.altitude_m = s[:, :4], s[:, 4], s[:, 5], s[:, 6]
 
-    def fly(self, k: int, u_applied: np.ndarray, flying: list[int], gusts: list[GustTracker],
-            gust_mps: np.ndarray) -> None:
+    def winds(self) -> tuple:
+        """What `vertical_winds_rows` takes after the tick and the flights: the FDM steps per tick, their dt
+        (s), the airspeeds, the gusts' constants and states, the winds (N, steps)."""
+        return self.ratio, self.dt_s, self.airspeed_mps, self._gust_constants, self._gust_state, self._w_down
+
+    def fly(self, k: int, u_applied: np.ndarray, flying: np.ndarray, still: list[int], gust_mps: np.ndarray) -> None:
         """Apply the inputs and take the tick's plant steps (every row steps; those not `flying` are
         ignored); `gust_mps` gets the gusts' magnitudes after them."""
         self.plant.set_inputs(u_applied)
-        w = self._w_down
-        for i, first in self._gusty:
-            tracker = gusts[i]
-            if k >= first and not tracker.finished and i in flying:
-                airspeed = float(self.airspeed_mps[i])
-                for j, step in enumerate(range(k * self.ratio, (k + 1) * self.ratio)):
-                    w[i, j] = tracker.wind_ned_mps(step, airspeed)[2]
-                gust_mps[i] = tracker.speed_mps
-                self._windy[i] = True
-            elif self._windy[i]:
-                w[i] = 0.0
-                self._windy[i] = False
-        if self._gusty and k >= self._gusty[0][1]:  # a passed gust's wind is cleared at the next tick, then it goes
-            self._gusty = [(i, first) for i, first in self._gusty if self._windy[i] or not gusts[i].finished]
-        self.plant.advance(w)
-        self._read()
+        ratio, dt_s, airspeed_mps, constants, state, w_down = self.winds()
+        vertical_winds_rows(k, ratio, dt_s, flying, airspeed_mps, constants, state, w_down, gust_mps)
+        self.plant.advance(w_down)
 
-    def calm_end(self, k: int, flying: list[int]) -> int:
-        """The end (exclusive) of the ticks from `k` on whose steps are calm for every flight, but for the
-        last tick's (the loop's own: `CompiledLaw.fly`): k + 1 while a gust blows or its wind is still set."""
-        if any(self._windy):
-            return k + 1
-        firsts = [first for i, first in self._gusty if i in flying and not self._gusts[i].finished]
-        return max(k, min(firsts)) + 1 if firsts else k + BLOCK_TICKS
-
-    def calm_step_arguments(self) -> tuple:
-        """What `cosim.fleet_law._paper_block` passes to the plant's steps: `PaperFleet.compiled_arguments`
-        with a calm wind (N, steps of a tick) in place of the inputs' slot."""
-        x, u, consts, aux, y_slots = self.plant.compiled_arguments()
-        return x, u, np.zeros_like(self._w_down), consts, aux, y_slots
+    def step_arguments(self) -> tuple:
+        """What `cosim.fleet_law._paper_block` passes to the tick's winds (`winds`) and steps
+        (`PaperFleet.compiled_arguments`)."""
+        return *self.winds(), *self.plant.compiled_arguments()
 
     def telemetry(self, out: np.ndarray, rows: Sequence[int]) -> None:
         """The flights' blocks of `Tick.data` (`PLANT_FIELDS`) into `out` (N, width): all of them, in one
@@ -270,6 +249,7 @@ class _JSBSimFleet:
         self._wind_sent = [None] * n
         fdms = [p.fdm for p in self.plants]
         self._flight = [(f, *f.command_writers, f.raw_step, *f.flight_state_readers) for f in fdms]
+        self._gusts = gusts
         self._gust_from = [g.first_tick(self.ratio) for g in gusts]
         """Per flight the first tick whose steps may meet its gust (-1: none, or passed)."""
         self._raw = np.zeros((n, 6))  # the raw flight state, six per flight (`JSBSimFDM.flight_state_readers`)
@@ -286,23 +266,18 @@ class _JSBSimFleet:
     def _split(self) -> None:
         self._outputs_rows(self._raw, self._trim_y, self._state_si, self.y)
 
-    def calm_end(self, k: int, flying: list[int]) -> int:
-        """k + 1: a JSBSim fleet flies tick by tick (`_PaperFleet.calm_end`)."""
-        return k + 1
-
-    def calm_step_arguments(self) -> None:
-        """None: no compiled steps (`_PaperFleet.calm_step_arguments`)."""
+    def step_arguments(self) -> None:
+        """None: no compiled steps (`_PaperFleet.step_arguments`); a JSBSim fleet flies tick by tick."""
         return None
 
-    def fly(self, k: int, u_applied: np.ndarray, flying: list[int], gusts: list[GustTracker],
-            gust_mps: np.ndarray) -> None:
+    def fly(self, k: int, u_applied: np.ndarray, flying: np.ndarray, still: list[int], gust_mps: np.ndarray) -> None:
         """Apply the inputs, take the tick's JSBSim steps and read the new state, flight by flight (those
-        `flying`); `gust_mps` gets the gusts' magnitudes after them."""
+        `still` flying); `gust_mps` gets the gusts' magnitudes after them."""
         self._commands_norm_rows(u_applied, self._trim_u_si, self._commands)
         commands = self._commands.tolist()
         ratio, raw, sent, steps, gust_from, pack = (self.ratio, self._raw, self._wind_sent, self._steps,
                                                     self._gust_from, self._pack)
-        for i in flying:
+        for i in still:
             fdm, w0, w1, w2, w3, run, r0, r1, r2, r3, r4, r5 = self._flight[i]
             c0, c1, c2, c3 = commands[i]
             w0(c0)
@@ -311,7 +286,7 @@ class _JSBSimFleet:
             w3(c3)
             # the single-flight loop's steps: the first sends the calm, then only the gust's changes
             if gust_from[i] >= 0 and (k == 0 or k >= gust_from[i]):
-                tracker = gusts[i]
+                tracker = self._gusts[i]
                 sent[i] = steps_in_wind(fdm.step, fdm.set_wind_ned_mps, tracker, k * ratio, ratio,
                                         float(self.airspeed_mps[i]), sent[i])
                 gust_mps[i] = tracker.speed_mps

@@ -7,10 +7,11 @@ compiled call, the law's state kept in one array that the call updates in place 
 evaluated a block of ticks ahead (`cosim.tick_ops.ReferenceRows`).
 
 On the paper plant `CompiledLaw.fly` fuses a block of ticks into one compiled call (`_paper_block`): the
-law's part of each tick and, between the ticks, the plant's calm steps (`cosim.plants.paper._advance`), the
-very calls the fleet's loop makes, in its order, so the figures are bit for bit those of the ticks flown one
-by one (tested). The last tick of a block is left to the loop after the law's part: its screen, the
-flights that end, its plant steps (with a gust's wind) are the loop's. `ReferenceLaw` and JSBSim fleets fly
+law's part of each tick and, between the ticks, the gusts' winds and the plant's steps
+(`cosim.environment.gust.vertical_winds_rows`, `cosim.plants.paper._advance`), the very calls the fleet's
+loop makes, in its order, so the figures are bit for bit those of the ticks flown one by one (tested). The
+last tick of a block is left to the loop after the law's part: its screen, the flights that end, its plant
+steps are the loop's. `ReferenceLaw` and JSBSim fleets fly
 blocks of one tick.
 """
 
@@ -21,6 +22,7 @@ import numpy as np
 from cosim.aircraft import ALPHA_LIMIT_RAD
 from cosim.analysis.metrics import FleetMetrics, update_figures
 from cosim.compiled import jit
+from cosim.environment.gust import vertical_winds_rows
 from cosim.environment.noise import SensorNoise, awgn_rows
 from cosim.plants import paper
 from cosim.tick_ops import BLOCK_TICKS, ReferenceRows, clip_and_screen_rows, copy_rows_into, measure, rise_step
@@ -73,7 +75,7 @@ class CompiledLaw(ReferenceLaw):
         """The law's arguments that stay the same arrays through the flight, after the tick's."""
         self._out = (self.y_ref, self.y_meas, self.e, self.u_cmd, self.u_applied, self.saturated, self.suspect,
                      metrics.dt_s, *metrics.compiled_arguments())
-        self._steps = planes.calm_step_arguments()
+        self._steps = planes.step_arguments()
         """The paper plant's arrays for `_paper_block` (None: a JSBSim fleet, tick by tick)."""
 
     def state(self, k: int):
@@ -114,11 +116,12 @@ def _law_tick(k, draws, reference, y, alpha_rad, altitude_m, flying, gust_mps, u
 @jit
 def _paper_block(k0, k1, j0, draws_start, draws, reference, y, alpha_rad, altitude_m, flying, gust_mps, u_min, u_max,
                  power_sum, inv_snr, rise, gains, consts, layout, slots, y_ref, y_meas, e, u_cmd, u_applied,
-                 saturated, suspect, dt, bounds, sums, counts, x, u_plant, w_down, plant_consts, aux, y_slots):
-    """`_law_tick` for ticks k0 .. k1 - 1, with the paper plant's calm steps between them (module docstring):
+                 saturated, suspect, dt, bounds, sums, counts, ratio, fdm_dt_s, airspeed_mps, gust_constants,
+                 gust_state, w_down, x, u_plant, plant_consts, aux, y_slots):
+    """`_law_tick` for ticks k0 .. k1 - 1, with the paper plant's steps between them (module docstring):
     `draws[k - draws_start]` tick k's normals, `reference[j0 + k - k0]` its u_m and du_m/dt at t_{k+1}; the
-    plant's arrays those of `PaperFleet`, its wind `w_down` zero. Returns (ticks flown, how many flights the
-    last one found suspect); the last tick's plant steps are not taken."""
+    gusts' and the plant's arrays those of `cosim.fleet._PaperFleet.step_arguments`. Returns (ticks flown,
+    how many flights the last one found suspect); the last tick's plant steps are not taken."""
     for k in range(k0, k1):
         j = j0 + k - k0
         _law_inputs(k, draws[k - draws_start], y, power_sum, inv_snr, rise, slots, y_ref, y_meas, e)
@@ -128,6 +131,7 @@ def _paper_block(k0, k1, j0, draws_start, draws, reference, y, alpha_rad, altitu
         if n_suspect or k == k1 - 1:
             return k - k0 + 1, n_suspect
         copy_rows_into(u_plant, u_applied)
+        vertical_winds_rows(k, ratio, fdm_dt_s, flying, airspeed_mps, gust_constants, gust_state, w_down, gust_mps)
         paper._advance(x, u_plant, w_down, plant_consts, aux, y_slots)
     return k1 - k0, 0
 

@@ -234,6 +234,26 @@ def test_same_inputs_same_outputs():
     assert np.all(np.isfinite(u1))
 
 
+def test_signal_rms_scan_is_the_trajectory_stepped_tick_by_tick():
+    """`signal_rms` sums the reference trajectory as a prefix scan; stepped one tick after the other by
+    `ReferencePropagator`, it is the same to rounding: 1e-12 of each signal's RMS, or of the largest RMS for
+    the signals that only rounding drives (the settled channels, ~1e-9, far under the normalisation's floor)."""
+    from controller.reference import ReferencePropagator, paper_reference_model, signal_rms
+
+    ref = paper_reference_model(PAPER_C)
+    dt_s, n_settle, n_total = 0.01, 2000, 6000
+    prop, x, power = ReferencePropagator(ref, dt_s), np.zeros(ref.n_states), 0.0
+    for k in range(n_total):
+        t0, t1 = k * dt_s, (k + 1) * dt_s
+        u0, du0 = ref.u_m(t0), ref.u_m_rate(t0)
+        if k >= n_settle:
+            w = np.concatenate((ref.A_m @ x + ref.B_m @ u0, du0))
+            power = power + w * w
+        x = prop.advance(x, u0, du0, ref.u_m(t1), ref.u_m_rate(t1))
+    stepped = np.sqrt(power / (n_total - n_settle))
+    np.testing.assert_allclose(signal_rms(ref), stepped, rtol=1e-12, atol=1e-12 * stepped.max())
+
+
 def test_gamma_normalisation_gives_unit_rms_signals():
     """Theta-slots scale by 1/rms(w_j)^2 of the paper's reference trajectory, floored at 1 % of the largest."""
     from controller.reference import paper_reference_model, signal_rms
