@@ -34,7 +34,7 @@ import numpy as np
 from controller import RiseGains
 from controller.outer_loop import Guidance, Navigation, Task
 from cosim.aircraft import ALPHA_LIMIT_RAD
-from cosim.environment.gust import GustTracker
+from cosim.environment.gust_tracker import GustTracker
 from cosim.environment.noise import SensorNoise
 from cosim.gains import ControllerGains
 from cosim.observer import TICK_SLICES, Observer, Outcome, RunInfo, Status, Tick

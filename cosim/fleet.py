@@ -38,7 +38,7 @@ from cosim.aircraft import load_linear_model, start_point
 from cosim.analysis.metrics import FleetMetrics
 from cosim.bridge import divergence_reason, steps_in_wind
 from cosim.config import FlightConfig
-from cosim.environment.gust import GustTracker, vertical_winds_rows
+from cosim.environment.gust_tracker import GustTracker, vertical_winds_rows
 from cosim.environment.noise import SensorNoise
 from cosim.errors import SettingError, SimulationError
 from cosim.fleet_law import CompiledLaw, ReferenceLaw

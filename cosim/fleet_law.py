@@ -22,7 +22,7 @@ import numpy as np
 from cosim.aircraft import ALPHA_LIMIT_RAD
 from cosim.analysis.metrics import FleetMetrics, update_figures
 from cosim.compiled import jit
-from cosim.environment.gust import vertical_winds_rows
+from cosim.environment.gust_tracker import vertical_winds_rows
 from cosim.environment.noise import SensorNoise, awgn_rows
 from cosim.plants import paper
 from cosim.tick_ops import BLOCK_TICKS, ReferenceRows, clip_and_screen_rows, copy_rows_into, measure, rise_step

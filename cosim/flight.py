@@ -24,7 +24,7 @@ from cosim import paper_data
 from cosim.aircraft import LinearModel, load_linear_model, start_point
 from cosim.bridge import Loop, navigation
 from cosim.config import FlightConfig
-from cosim.environment.gust import GustTracker
+from cosim.environment.gust_tracker import GustTracker
 from cosim.environment.noise import SensorNoise
 from cosim.gains import ControllerGains, gain_ranges, nominal_input_gain
 from cosim.observer import Observer, Outcome, Tick

@@ -3,18 +3,23 @@
 import numpy as np
 import pytest
 
-from cosim.environment.gust import CosineGust, GustTracker
+from cosim.environment.gust import CosineGust
+from cosim.environment.gust_tracker import GustTracker, cosine_speed_mps
 from cosim.environment.noise import SensorNoise
 
 
 def test_gust_profile_matches_faa_formula():
     gust = CosineGust()
     s = np.linspace(-5.0, 2 * gust.length_m + 5.0, 2001)
-    got = np.array([gust.speed_mps(d) for d in s])
+
+    def speed(distance_m):
+        return cosine_speed_mps(distance_m, gust.magnitude_mps, gust.length_m)
+
+    got = np.array([speed(d) for d in s])
     expected = np.where((s >= 0) & (s <= 2 * gust.length_m),
                         0.5 * 10.12 * (1 - np.cos(np.pi * s / 15.24)), 0.0)
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)  # same formula: rounding only
-    assert gust.speed_mps(gust.length_m) == pytest.approx(10.12, abs=1e-12)  # the peak is U_ds at s = H
+    assert speed(gust.length_m) == pytest.approx(10.12, abs=1e-12)  # the peak is U_ds at s = H
 
 
 def test_tracker_starts_on_time_and_integrates_distance():
@@ -26,7 +31,9 @@ def test_tracker_starts_on_time_and_integrates_distance():
     assert max(winds[:start]) == 0.0
     # after n steps at 25 m/s the distance is 25 n dt exactly (up to summation rounding)
     assert tracker.distance_m == pytest.approx(25.0 * 610 * dt, rel=1e-12)
-    assert winds[start + 305] == pytest.approx(CosineGust().speed_mps(25.0 * 305 * dt), rel=1e-9)
+    gust = CosineGust()
+    assert winds[start + 305] == pytest.approx(cosine_speed_mps(25.0 * 305 * dt, gust.magnitude_mps, gust.length_m),
+                                               rel=1e-9)
 
 
 def test_noise_has_the_requested_snr_and_repeats_with_its_seed():
