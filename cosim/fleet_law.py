@@ -21,7 +21,7 @@ import numpy as np
 
 from cosim.aircraft import ALPHA_LIMIT_RAD
 from cosim.analysis.metrics import FleetMetrics, update_figures
-from cosim.compiled import jit
+from cosim.compiled import jit, jit_part
 from cosim.environment.gust_tracker import vertical_winds_rows
 from cosim.environment.noise import SensorNoise, awgn_rows
 from cosim.plants import paper
@@ -136,7 +136,7 @@ def _paper_block(k0, k1, j0, draws_start, draws, reference, y, alpha_rad, altitu
     return k1 - k0, 0
 
 
-@jit
+@jit_part
 def _law_inputs(k, draws, y, power_sum, inv_snr, rise, slots, y_ref, y_meas, e):
     """The tick's y_ref (the reference model's outputs, from the law's states), noise, y_meas and e."""
     m = y.shape[1]
@@ -149,7 +149,7 @@ def _law_inputs(k, draws, y, power_sum, inv_snr, rise, slots, y_ref, y_meas, e):
         measure(y[i], y_ref[i], noise[i], y_ref[i], y_meas[i], e[i])
 
 
-@jit
+@jit_part
 def _law_outputs(k, new, y, alpha_rad, altitude_m, flying, gust_mps, u_min, u_max, rise, slots, u_cmd, u_applied,
                  saturated, suspect, dt, bounds, sums, counts, e):
     """After the law's step (`new` its states): the states kept, the commands clipped and screened, the
