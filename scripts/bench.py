@@ -76,6 +76,13 @@ ticks are one compiled call (`cosim.blocks`); now their reference input is one c
 (it was about 3 us per tick in Python). `--profile` now, on the slow day: 7.0 us per tick, of which the
 fused blocks 3.2 us (46 %), the gust's 1.3 s flown tick by tick (the components listed, 2.0 us spread over
 the whole flight) and the loop's own Python 1.8 us.
+
+The paper study (`paper1`, `paperN`): a table row is a fleet of 5 paper-plant flights. Its tick was one
+compiled call for the law's part plus Python around the plant's steps, 23.7 us per tick of the fleet
+(1200 gust ticks with their winds in Python, 80 us each); now blocks of up to 256 ticks of the whole fleet,
+gusts included, are one compiled call (`cosim.fleet_law`): a row's 30 000 ticks take 118 calls, 0.51 s of
+its 0.62 s under cProfile on the slow day; building its controller took 0.06 s of the rest (0.2 s before:
+the RMS of its regressor signals is now a prefix scan).
 """
 
 from __future__ import annotations
