@@ -29,3 +29,29 @@ def jit_part(fn: Callable) -> Callable:
     single flights (`cosim.blocks`) showed no difference, so their parts stay linked. The arithmetic is the
     same, in the same order."""
     return fn if numba is None else numba.njit(cache=True, inline="always")(fn)
+
+
+FIRST_COMPILE_NOTICE = ("compiling the numeric kernels for this machine, once: the first flight after an install "
+                        "takes about 10 s longer, later flights load them from the cache")
+
+
+def announce_first_compile(write: Callable[[str], None]) -> None:
+    """Have `write(FIRST_COMPILE_NOTICE)` called once, when numba first compiles in this process: on a fresh
+    install (or after a source change), not when it loads cached code. Uses numba's event API; nothing
+    without numba."""
+    if numba is None:
+        return
+    from numba.core import event
+
+    class _FirstCompile(event.Listener):
+        said = False  # stays registered (removing it while numba notifies could skip another listener)
+
+        def on_start(self, _event) -> None:
+            if not self.said:
+                self.said = True
+                write(FIRST_COMPILE_NOTICE)
+
+        def on_end(self, _event) -> None:
+            pass
+
+    event.register("numba:compile", _FirstCompile())
