@@ -3,12 +3,14 @@
 `jit(fn)` is `numba.njit(cache=True)(fn)`: compiled on first call, the machine code cached beside the
 source for later processes. Without numba it is `fn` itself, the same Python arithmetic, run by the
 interpreter: the same results, only slower. (The controller has its own switch, `controller.kernel`,
-because its compiled step has a separate numpy reference.)
+because its compiled step has a separate numpy reference.) `first_compile_announced` lets a command say
+so when a compile starts, which happens only on a fresh install.
 """
 
 from __future__ import annotations
 
-from typing import Callable
+import contextlib
+from typing import Callable, Iterator
 
 try:
     import numba
@@ -35,16 +37,18 @@ FIRST_COMPILE_NOTICE = ("compiling the numeric kernels for this machine, once: t
                         "takes about 10 s longer, later flights load them from the cache")
 
 
-def announce_first_compile(write: Callable[[str], None]) -> None:
-    """Have `write(FIRST_COMPILE_NOTICE)` called once, when numba first compiles in this process: on a fresh
+@contextlib.contextmanager
+def first_compile_announced(write: Callable[[str], None]) -> Iterator[None]:
+    """Within the block, `write(FIRST_COMPILE_NOTICE)` is called once when numba first compiles: on a fresh
     install (or after a source change), not when it loads cached code. Uses numba's event API; nothing
     without numba."""
     if numba is None:
+        yield
         return
     from numba.core import event
 
     class _FirstCompile(event.Listener):
-        said = False  # stays registered (removing it while numba notifies could skip another listener)
+        said = False
 
         def on_start(self, _event) -> None:
             if not self.said:
@@ -54,4 +58,5 @@ def announce_first_compile(write: Callable[[str], None]) -> None:
         def on_end(self, _event) -> None:
             pass
 
-    event.register("numba:compile", _FirstCompile())
+    with event.install_listener("numba:compile", _FirstCompile()):
+        yield

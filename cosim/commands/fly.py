@@ -196,7 +196,7 @@ def pacing(args, rerun_sink, mavlink_url) -> tuple[float, str]:
 
 def run(args) -> int:
     from cosim.analysis.metrics import format_summary, summarize
-    from cosim.compiled import announce_first_compile
+    from cosim.compiled import first_compile_announced
     from cosim.sinks.mavlink_signing import load_key
     from cosim.sinks.mavlink_sink import MavlinkSink, parse_mavlink_url
     from cosim.sinks.rerun_sink import RerunSink
@@ -220,8 +220,8 @@ def run(args) -> int:
         config = dataclasses.replace(config, speed=speed)
         if why:
             print(why, file=sys.stderr)
-        announce_first_compile(lambda notice: print(notice, file=sys.stderr))
-        result = _fly(config, observers)
+        with first_compile_announced(lambda notice: print(notice, file=sys.stderr)):
+            result = _fly(config, observers)
         summary = summarize(result.recording, config, result.wall_s)
         if mavlink_sink is not None:
             summary["mavlink"] = mavlink_sink.link_summary()
