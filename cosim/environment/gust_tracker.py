@@ -43,7 +43,7 @@ class GustTracker:
     @property
     def finished(self) -> bool:
         """The gust has passed (or there is none): from now on the wind is calm whatever is flown."""
-        return self.gust is None or self._state[0] > 2.0 * self.gust.length_m
+        return self.gust is None or bool(self._state[0] > 2.0 * self.gust.length_m)
 
     def adopt_state(self, row: np.ndarray) -> None:
         """Keep the state in `row` (2,) from now on (a row of a fleet's array), its values carried over."""
