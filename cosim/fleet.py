@@ -153,10 +153,9 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
     k = 0
     with np.errstate(all="ignore"):  # a diverged flight's row may hold inf or NaN until the others land
         while k < n_max:
-            end = k + 1
-            if not traced.rows:  # fused ticks: to the next end of a flight at most
-                end = min(law.block_end(k), next(t for t in ends if t > k))
-            last, n_suspect = law.fly(k, end, flying, gust_mps)
+            # fused ticks (untraced): to the next end of a flight at most
+            limit = k + 1 if traced.rows else next(t for t in ends if t > k)
+            last, n_suspect = law.fly(k, limit, flying, gust_mps)
             if traced.rows:
                 traced.record(k, k * dt, law.y_meas, law.y_ref, law.e, u, u_applied, law.saturated,
                               controller.telemetry(law.state(k + 1)), gusts)
@@ -184,7 +183,7 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
 class _PaperFleet:
     """The flights on one batched paper plant. `y` (N, 4), `alpha_rad`, `altitude_m`, `airspeed_mps` (N,)
     are the flights' state at the current tick. The gusts' trackers keep their states in the rows of one
-    array, which the tick's compiled winds update (`cosim.environment.gust.vertical_winds_rows`)."""
+    array, which the tick's compiled winds update (`cosim.environment.gust_tracker.vertical_winds_rows`)."""
 
     def __init__(self, configs: Sequence[FlightConfig], model, gusts: list[GustTracker]) -> None:
         first = configs[0]

@@ -8,11 +8,10 @@ evaluated a block of ticks ahead (`cosim.tick_ops.ReferenceRows`).
 
 On the paper plant `CompiledLaw.fly` fuses a block of ticks into one compiled call (`_paper_block`): the
 law's part of each tick and, between the ticks, the gusts' winds and the plant's steps
-(`cosim.environment.gust.vertical_winds_rows`, `cosim.plants.paper._advance`), the very calls the fleet's
-loop makes, in its order, so the figures are bit for bit those of the ticks flown one by one (tested). The
-last tick of a block is left to the loop after the law's part: its screen, the flights that end, its plant
-steps are the loop's. `ReferenceLaw` and JSBSim fleets fly
-blocks of one tick.
+(`cosim.environment.gust_tracker.vertical_winds_rows`, `cosim.plants.paper._advance`), the very calls the
+fleet's loop makes, in its order, so the figures are bit for bit those of the ticks flown one by one
+(tested). The last tick of a block is left to the loop after the law's part: its screen, the flights that
+end, its plant steps are the loop's. `ReferenceLaw` and JSBSim fleets fly one tick at a time.
 """
 
 from __future__ import annotations
@@ -42,14 +41,11 @@ class ReferenceLaw:
         """The law's state at tick `k` (the tick after the last one flown)."""
         return self._state
 
-    def block_end(self, k: int) -> int:
-        """The end (exclusive) of the ticks from `k` that `fly` may fuse; k + 1 when it flies one."""
-        return k + 1
-
-    def fly(self, k: int, end: int, flying: np.ndarray, gust_mps: np.ndarray) -> tuple[int, int]:
-        """Ticks k .. end - 1 (`block_end` at most) of the flights `flying`; `gust_mps` the gusts' magnitudes
+    def fly(self, k: int, limit: int, flying: np.ndarray, gust_mps: np.ndarray) -> tuple[int, int]:
+        """Ticks from k on, before `limit` (> k), of the flights `flying`; `gust_mps` the gusts' magnitudes
         after the last steps. The last tick flown gets only the law's part. Returns (the last tick flown,
-        how many flights it found suspect: `clip_and_screen_rows`); a block stops at a suspect tick."""
+        how many flights it found suspect: `clip_and_screen_rows`); a block stops at a suspect tick. This one
+        flies tick k alone."""
         p, controller = self.planes, self.controller
         self.y_ref[:] = controller.reference_output(self._state)
         self.y_meas[:] = p.y + self.noise.sample(k, self.y_ref)
@@ -63,7 +59,8 @@ class ReferenceLaw:
 
 class CompiledLaw(ReferenceLaw):
     """`ReferenceLaw`'s ticks by compiled calls (module docstring): `_law_tick` per tick, or on the paper plant
-    (`planes.plant` a `PaperFleet`) `_paper_block` per block."""
+    (`planes.step_arguments()` not None) `_paper_block` per block, up to `limit`, within the reference input's
+    rows and the noise's block of draws."""
 
     def __init__(self, controller, state, noise: SensorNoise, metrics: FleetMetrics, planes) -> None:
         super().__init__(controller, state, noise, metrics, planes)  # the state stays the first tick's
@@ -81,21 +78,14 @@ class CompiledLaw(ReferenceLaw):
     def state(self, k: int):
         return self.controller.state_after(self._state, self._rise.copy(), k)
 
-    def block_end(self, k: int) -> int:
-        """On the paper plant: within the reference input's rows and the noise's block of draws."""
-        if self._steps is None:
-            return k + 1
-        _, j = self._reference.at(k + 1)
-        draws, start, _, _ = self.noise.arrays_at(k)
-        return min(k + BLOCK_TICKS - j, start + draws.shape[0])
-
-    def fly(self, k: int, end: int, flying: np.ndarray, gust_mps: np.ndarray) -> tuple[int, int]:
+    def fly(self, k: int, limit: int, flying: np.ndarray, gust_mps: np.ndarray) -> tuple[int, int]:
         p = self.planes
         rows, j = self._reference.at(k + 1)
         draws, start, power_sum, inv_snr = self.noise.arrays_at(k)
         tick = (p.y, p.alpha_rad, p.altitude_m, flying, gust_mps, p.u_min, p.u_max, power_sum, inv_snr)
         if self._steps is None:
             return k, _law_tick(k, draws[k - start], rows[j], *tick, *self._flow, *self._out)
+        end = min(limit, k + BLOCK_TICKS - j, start + draws.shape[0])
         flown, n_suspect = _paper_block(k, end, j, start, draws, rows, *tick, *self._flow, *self._out, *self._steps)
         return k + flown - 1, n_suspect
 
