@@ -10,6 +10,10 @@ Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim
 - `c`      the same flight as `b1` on the paper's linear plant (its step = 1 / FDM rate);
 - `fleet`  `cosim.fleet.fly_fleet` of `FLEET_N` = 32 flights of `b1`'s settings, seeds 0..31, `FLEET_S` = 30 s
            each, no traces (JSBSim instances, one batched controller call per tick);
+- `afleet` the fleet's own floor: `FLEET_N` bare instances from trim, trim controls held, stepped as the fleet
+           steps them (per tick each instance's steps in turn, in groups of `cosim.fleet.JSBSIM_GROUP`, one
+           group after the other), `FLEET_S` each: `afleet/a` is what stepping many instances costs JSBSim
+           itself (their working sets share the cache), `fleet/afleet` what the fleet adds to that;
 - `tick`     `b1` for `SINK_S` = 20 s with an observer that does nothing: the tick-by-tick loop that every
            sink gets (the ticks are fused only when the recorder alone watches); its cost is reported as
            microseconds per tick above `b1`;
@@ -26,7 +30,7 @@ Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim
            camp1/camp2 (target >= 1.8) and Dask's overhead dask2/camp2 - 1 (target <= 10 %).
 
 Method: every measurement runs in a fresh subprocess; the loop cases are interleaved with the floor between
-every two, a b1 a hold a b2 a c a fleet a, for `--reps` rounds (default 5), the sinks and the paper study for
+every two, a b1 a hold a b2 a c a fleet a afleet a, for `--reps` rounds (default 5), the sinks and the paper study for
 `--other-reps` rounds (default 1), and the median is reported. The headline ratios (`b1/a`, `c/a`,
 `fleet/a`, ...) are the medians over the rounds of each case against the mean of the two floors flown
 around it: on a shared machine the speed drifts by tens of percent within a minute, and a case shares it
@@ -106,7 +110,7 @@ FLEET_N = 32
 FLEET_S = 30.0
 SINK_S = 20.0
 PAPER_RUNS = 5
-LOOP_CASES = ("a", "b1", "hold", "b2", "c", "fleet")
+LOOP_CASES = ("a", "b1", "hold", "b2", "c", "fleet", "afleet")
 PAIRED = LOOP_CASES[1:]
 """The cases measured against the floor flown just before and just after them (`_paired_ratios`)."""
 OTHER_CASES = ("tick", "rerun", "mavlink", "paper1", "paperN")
@@ -138,6 +142,7 @@ LABELS = {
     "b2": "fly --gust, JSBSim, controller at FDM rate",
     "c": "fly --gust, paper plant, controller at default rate",
     "fleet": f"fleet of {FLEET_N} b1 flights of {FLEET_S:g} s, JSBSim",
+    "afleet": f"bare JSBSim, {FLEET_N} instances in turn (the fleet's floor)",
     "tick": f"b1 tick by tick (an idle observer), {SINK_S:g} s",
     "rerun": f"b1 with the rerun sink (save to file), {SINK_S:g} s",
     "mavlink": f"b1 with the MAVLink sink (udpout, speed 0), {SINK_S:g} s",
@@ -168,6 +173,34 @@ def _bare_jsbsim() -> dict:
         step()
     wall_s = time.perf_counter() - wall0
     return {"wall_s": wall_s, "fdm_steps": n_steps, "sim_s": SIM_S, "rss_growth_mb": _peak_rss_mb() - rss0}
+
+
+def _bare_fleet() -> dict:
+    from cosim import paper_data
+    from cosim.config import DEFAULT_CONTROL_RATE_HZ, DEFAULT_FDM_RATE_HZ, rate_ratio
+    from cosim.fleet import JSBSIM_GROUP
+    from cosim.plants.fdm import JSBSimFDM
+
+    ratio = rate_ratio(DEFAULT_CONTROL_RATE_HZ, DEFAULT_FDM_RATE_HZ)
+    n_ticks = int(round(FLEET_S * DEFAULT_CONTROL_RATE_HZ))
+    steps = []
+    for _ in range(FLEET_N):
+        fdm = JSBSimFDM("osprey", DEFAULT_FDM_RATE_HZ)
+        fdm.trim(paper_data.V0_MPS, paper_data.ALTITUDE_M)
+        steps.append(fdm.raw_step)
+    groups = [steps[i:i + JSBSIM_GROUP] for i in range(0, FLEET_N, JSBSIM_GROUP)]
+    per_tick = range(ratio)
+    rss0 = _peak_rss_mb()
+    wall0 = time.perf_counter()
+    for group in groups:
+        for _ in range(n_ticks):
+            for step in group:
+                for _ in per_tick:
+                    step()
+    wall_s = time.perf_counter() - wall0
+    ticks = FLEET_N * n_ticks
+    return {"wall_s": wall_s, "ticks": ticks, "fdm_steps": ticks * ratio, "sim_s": FLEET_S * FLEET_N,
+            "flights": FLEET_N, "rss_growth_mb": _peak_rss_mb() - rss0}
 
 
 def _warm_up(plant: str) -> None:
@@ -280,6 +313,7 @@ def run_case(case: str) -> dict:
         "b2": lambda: _flight("jsbsim", DEFAULT_FDM_RATE_HZ),
         "c": lambda: _flight("paper", None),
         "fleet": _fleet,
+        "afleet": _bare_fleet,
         "tick": lambda: _flight("jsbsim", None, SINK_S, "idle"),
         "rerun": lambda: _flight("jsbsim", None, SINK_S, "rerun"),
         "mavlink": lambda: _flight("jsbsim", None, SINK_S, "mavlink"),
@@ -392,10 +426,13 @@ def _paired_ratios(sequence: list[tuple[str, dict]]) -> dict:
 def _ratios(results: dict) -> dict:
     a = results["a"]["wall_s_per_sim_s"]
     a_min = results["a"]["wall_s_min"] / results["a"]["sim_s"]
-    cases = [case for case in ("b1", "hold", "b2", "c", "fleet") if case in results]
+    cases = [case for case in ("b1", "hold", "b2", "c", "fleet", "afleet") if case in results]
     ratios = {f"{case}/a (medians apart)": results[case]["wall_s_per_sim_s"] / a for case in cases}
     ratios.update({f"{case}/a (fastest rounds)": results[case]["wall_s_min"] / results[case]["sim_s"] / a_min
                    for case in cases})
+    if "afleet" in results:
+        ratios["fleet/afleet (medians apart)"] = (results["fleet"]["wall_s_per_sim_s"]
+                                                  / results["afleet"]["wall_s_per_sim_s"])
     if "paperN" in results:
         ratios["paper_speedup_N_workers"] = results["paper1"]["wall_s_median"] / results["paperN"]["wall_s_median"]
     if "camp1" in results:
@@ -412,7 +449,7 @@ def format_table(report: dict) -> str:
             f"{r['us_per_fdm_step']:>9.1f}" if "us_per_fdm_step" in r else f"{'':>9}")
         lines.append(f"{case:<8}{r['label']:<58}{r['reps']:>5}{r['wall_s_median']:>9.3f}"
                      f"{r['realtime_factor']:>8.1f}{tick}{r['peak_rss_growth_mb']:>9.1f}")
-    lines.append("(us/tick: for a per JSBSim step, for the fleet per flight-tick; x RT: simulated s per wall s, "
+    lines.append("(us/tick: for a per JSBSim step, for fleet and afleet per flight-tick; x RT: simulated s per wall s, "
                  "flight-s for the fleet and the paper study; RSS+: peak-RSS growth during the timed part)")
     for case, r in report["cases"].items():
         if r.get("status", "completed") != "completed":
