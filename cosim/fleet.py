@@ -15,9 +15,10 @@ and the plant takes its `ratio` steps with its own gust wind. Each step is the s
 compiled kernel). The controller's part of the tick, for the whole group, is one compiled call
 (`cosim.fleet_law.CompiledLaw`), or the controller's own step where the kernel is not in use
 (`ReferenceLaw`); on JSBSim what remains per flight is four property writes, the steps and six property
-reads. On the paper plant, with no flight traced, the ticks between the ends of flights are fused into
-blocks of up to `cosim.tick_ops.BLOCK_TICKS`, each one compiled call (`CompiledLaw.fly`): the same figures,
-bit for bit (tested).
+reads. With no flight traced, the ticks between the ends of flights are flown in blocks of up to
+`cosim.tick_ops.BLOCK_TICKS` (`CompiledLaw.fly`): on the paper plant each block is one compiled call, on
+JSBSim a loop of the law's compiled tick and the flights' JSBSim calls, without the loop's own bookkeeping
+between the ticks; the same figures, bit for bit (tested).
 
 A flight that diverges (`cosim.bridge.divergence_reason`) stops alone at that tick: its figures so far
 are kept and the others fly on; its row in the batch controller is still stepped (with its last outputs),
@@ -155,7 +156,7 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
         while k < n_max:
             # fused ticks (untraced): to the next end of a flight at most
             limit = k + 1 if traced.rows else next(t for t in ends if t > k)
-            last, n_suspect = law.fly(k, limit, flying, gust_mps)
+            last, n_suspect = law.fly(k, limit, flying, still, gust_mps)
             if traced.rows:
                 traced.record(k, k * dt, law.y_meas, law.y_ref, law.e, u, u_applied, law.saturated,
                               controller.telemetry(law.state(k + 1)), gusts)
@@ -266,7 +267,8 @@ class _JSBSimFleet:
         self._outputs_rows(self._raw, self._trim_y, self._state_si, self.y)
 
     def step_arguments(self) -> None:
-        """None: no compiled steps (`_PaperFleet.step_arguments`); a JSBSim fleet flies tick by tick."""
+        """None: no compiled steps (`_PaperFleet.step_arguments`); `fly` makes the JSBSim calls between the
+        law's ticks."""
         return None
 
     def fly(self, k: int, u_applied: np.ndarray, flying: np.ndarray, still: list[int], gust_mps: np.ndarray) -> None:

@@ -10,8 +10,10 @@ On the paper plant `CompiledLaw.fly` fuses a block of ticks into one compiled ca
 law's part of each tick and, between the ticks, the gusts' winds and the plant's steps
 (`cosim.environment.gust_tracker.vertical_winds_rows`, `cosim.plants.paper._advance`), the very calls the
 fleet's loop makes, in its order, so the figures are bit for bit those of the ticks flown one by one
-(tested). The last tick of a block is left to the loop after the law's part: its screen, the flights that
-end, its plant steps are the loop's. `ReferenceLaw` and JSBSim fleets fly one tick at a time.
+(tested). On JSBSim a block is a loop here: per tick `_law_tick`, then the flights' JSBSim calls
+(`cosim.fleet._JSBSimFleet.fly`), the loop's own calls in its order. The last tick of a block is left to the
+loop after the law's part: its screen, the flights that end, its plant steps are the loop's. `ReferenceLaw`
+flies one tick at a time.
 """
 
 from __future__ import annotations
@@ -41,11 +43,11 @@ class ReferenceLaw:
         """The law's state at tick `k` (the tick after the last one flown)."""
         return self._state
 
-    def fly(self, k: int, limit: int, flying: np.ndarray, gust_mps: np.ndarray) -> tuple[int, int]:
-        """Ticks from k on, before `limit` (> k), of the flights `flying`; `gust_mps` the gusts' magnitudes
-        after the last steps. The last tick flown gets only the law's part. Returns (the last tick flown,
-        how many flights it found suspect: `clip_and_screen_rows`); a block stops at a suspect tick. This one
-        flies tick k alone."""
+    def fly(self, k: int, limit: int, flying: np.ndarray, still: list[int], gust_mps: np.ndarray) -> tuple[int, int]:
+        """Ticks from k on, before `limit` (> k), of the flights `flying` (`still`: their indices); `gust_mps`
+        the gusts' magnitudes after the last steps. The last tick flown gets only the law's part. Returns
+        (the last tick flown, how many flights it found suspect: `clip_and_screen_rows`); a block stops at a
+        suspect tick. This one flies tick k alone."""
         p, controller = self.planes, self.controller
         self.y_ref[:] = controller.reference_output(self._state)
         self.y_meas[:] = p.y + self.noise.sample(k, self.y_ref)
@@ -58,9 +60,9 @@ class ReferenceLaw:
 
 
 class CompiledLaw(ReferenceLaw):
-    """`ReferenceLaw`'s ticks by compiled calls (module docstring): `_law_tick` per tick, or on the paper plant
-    (`planes.step_arguments()` not None) `_paper_block` per block, up to `limit`, within the reference input's
-    rows and the noise's block of draws."""
+    """`ReferenceLaw`'s ticks by compiled calls, in blocks up to `limit` within the reference input's rows and
+    the noise's block of draws (module docstring): on the paper plant (`planes.step_arguments()` not None)
+    one `_paper_block` per block, on JSBSim one `_law_tick` per tick."""
 
     def __init__(self, controller, state, noise: SensorNoise, metrics: FleetMetrics, planes) -> None:
         super().__init__(controller, state, noise, metrics, planes)  # the state stays the first tick's
@@ -73,21 +75,28 @@ class CompiledLaw(ReferenceLaw):
         self._out = (self.y_ref, self.y_meas, self.e, self.u_cmd, self.u_applied, self.saturated, self.suspect,
                      metrics.dt_s, *metrics.compiled_arguments())
         self._steps = planes.step_arguments()
-        """The paper plant's arrays for `_paper_block` (None: a JSBSim fleet, tick by tick)."""
+        """The paper plant's arrays for `_paper_block` (None: a JSBSim fleet, whose steps `planes.fly` makes)."""
 
     def state(self, k: int):
         return self.controller.state_after(self._state, self._rise.copy(), k)
 
-    def fly(self, k: int, limit: int, flying: np.ndarray, gust_mps: np.ndarray) -> tuple[int, int]:
+    def fly(self, k: int, limit: int, flying: np.ndarray, still: list[int], gust_mps: np.ndarray) -> tuple[int, int]:
         p = self.planes
         rows, j = self._reference.at(k + 1)
         draws, start, power_sum, inv_snr = self.noise.arrays_at(k)
         tick = (p.y, p.alpha_rad, p.altitude_m, flying, gust_mps, p.u_min, p.u_max, power_sum, inv_snr)
-        if self._steps is None:
-            return k, _law_tick(k, draws[k - start], rows[j], *tick, *self._flow, *self._out)
         end = min(limit, k + BLOCK_TICKS - j, start + draws.shape[0])
-        flown, n_suspect = _paper_block(k, end, j, start, draws, rows, *tick, *self._flow, *self._out, *self._steps)
-        return k + flown - 1, n_suspect
+        if self._steps is not None:
+            flown, n_suspect = _paper_block(k, end, j, start, draws, rows, *tick, *self._flow, *self._out,
+                                            *self._steps)
+            return k + flown - 1, n_suspect
+        flow, out, u_applied = self._flow, self._out, self.u_applied
+        while True:  # JSBSim: the law's compiled tick, then the flights' JSBSim calls
+            n_suspect = _law_tick(k, draws[k - start], rows[j], *tick, *flow, *out)
+            if n_suspect or k == end - 1:
+                return k, n_suspect
+            p.fly(k, u_applied, flying, still, gust_mps)
+            k, j = k + 1, j + 1
 
 
 @jit

@@ -60,27 +60,43 @@ def test_a_gust_that_passes_within_the_flight_leaves_the_flights_those_flown_alo
     _assert_same_recordings(fleet.fly_fleet(configs, traces=range(4)), configs)
 
 
-def test_fused_ticks_give_the_figures_of_the_ticks_flown_one_by_one(monkeypatch):
-    # untraced, a paper fleet fuses its calm ticks into blocks (`cosim.fleet_law`); a traced flight makes its
-    # group fly tick by tick. Flights of two lengths, one that diverges, gusts that pass, one without
+def _fused_paper_flights() -> list[FlightConfig]:
+    """Paper flights of two lengths, one that diverges (see the next test), gusts that pass, one without."""
     configs = [dataclasses.replace(c, duration_s=2.5, steady_window_s=1.0) for c in _paper_flights()]
     configs[0] = dataclasses.replace(configs[0], duration_s=2.0)
-    unstable = dataclasses.replace(RiseGains.paper(), K=(1500.0,) * 4)  # diverges (see the next test)
-    configs.append(dataclasses.replace(configs[1], seed=7, gains=unstable))
+    unstable = dataclasses.replace(RiseGains.paper(), K=(1500.0,) * 4)
+    return configs + [dataclasses.replace(configs[1], seed=7, gains=unstable)]
+
+
+def _fused_jsbsim_flights() -> list[FlightConfig]:
+    """JSBSim flights of two lengths, one in turbulence, one without a gust, and one whose 25 m/s gust takes
+    alpha out of the aero model's range (diverged at 0.546 s, measured)."""
+    base = dataclasses.replace(JSBSIM, duration_s=1.2, steady_window_s=0.5)
+    return [dataclasses.replace(base, seed=3, duration_s=1.0), dataclasses.replace(base, seed=4, turbulence="light"),
+            dataclasses.replace(base, seed=5, gust=None),
+            dataclasses.replace(base, seed=6, gust=CosineGust(start_s=0.3, magnitude_mps=25.0, length_m=10.0))]
+
+
+@pytest.mark.parametrize("flights", [_fused_paper_flights, _fused_jsbsim_flights])
+def test_fused_ticks_give_the_figures_of_the_ticks_flown_one_by_one(monkeypatch, flights):
+    # untraced, a fleet flies blocks of ticks (`cosim.fleet_law.CompiledLaw.fly`); a traced flight makes its
+    # group fly tick by tick
+    configs = flights()
     blocks = []
-    fly_block = fleet_law._paper_block
+    fly_block = fleet_law.CompiledLaw.fly
 
-    def spy(k0, k1, *args):
-        blocks.append(k1 - k0)
-        return fly_block(k0, k1, *args)
+    def spy(law, k, *args):
+        last, n_suspect = fly_block(law, k, *args)
+        blocks.append(last - k + 1)
+        return last, n_suspect
 
-    monkeypatch.setattr(fleet_law, "_paper_block", spy)
+    monkeypatch.setattr(fleet_law.CompiledLaw, "fly", spy)
     fused = fleet.fly_fleet(configs)
     assert max(blocks) > 1
     blocks.clear()
     by_tick = fleet.fly_fleet(configs, traces=[0])
     assert set(blocks) == {1}
-    assert [f.outcome.status for f in fused.flights] == ["completed", "completed", "completed", "diverged"]
+    assert [f.outcome.status for f in fused.flights] == ["completed"] * (len(configs) - 1) + ["diverged"]
     for a, b in zip(fused.flights, by_tick.flights):
         assert a.outcome == b.outcome
         timeless = {"wall_s": 0, "realtime_factor": 0}
