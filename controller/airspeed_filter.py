@@ -34,7 +34,8 @@ class AirspeedFilter:
         if not (math.isfinite(omega_c_rps) and omega_c_rps > 0.0 and math.isfinite(dt_s) and dt_s > 0.0):
             raise ValueError(f"omega_c_rps and dt_s must be finite and > 0, got {omega_c_rps}, {dt_s}")
         self.omega_c_rps = float(omega_c_rps)
-        self._gain = -math.expm1(-self.omega_c_rps * float(dt_s))  # 1 - e^{-omega_c dt}
+        self.gain = -math.expm1(-self.omega_c_rps * float(dt_s))
+        """1 - e^{-omega_c dt}: the share of the difference w_hat takes up per tick."""
 
     @staticmethod
     def initial(airspeed_mps: float, ground_speed_mps: float) -> float:
@@ -44,4 +45,4 @@ class AirspeedFilter:
     def step(self, wind: float, airspeed_mps: float, ground_speed_mps: float) -> tuple[float, float]:
         """(V_hat now, w_hat at the next tick) from the pitot airspeed and the ground speed of this tick."""
         estimate = ground_speed_mps + wind
-        return estimate, wind + self._gain * (airspeed_mps - ground_speed_mps - wind)
+        return estimate, wind + self.gain * (airspeed_mps - ground_speed_mps - wind)

@@ -116,5 +116,7 @@ class FlightController:
 
 
 def _ground_speed(nav: Navigation) -> float:
-    """|v_ground| (m/s), three-dimensional."""
-    return math.sqrt(nav.velocity_north_mps ** 2 + nav.velocity_east_mps ** 2 + nav.velocity_down_mps ** 2)
+    """|v_ground| (m/s), three-dimensional; squares as products, the arithmetic of the fused ticks'
+    (`cosim.blocks`)."""
+    vn, ve, vd = nav.velocity_north_mps, nav.velocity_east_mps, nav.velocity_down_mps
+    return math.sqrt(vn * vn + ve * ve + vd * vd)

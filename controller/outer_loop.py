@@ -306,10 +306,19 @@ class OuterLoop:
              airspeed_mps: float) -> tuple[np.ndarray, np.ndarray, OuterState]:
         """One controller tick from tick k: every `ratio` ticks the command is updated from `nav` and
         `airspeed_mps` (both of tick k). Returns (u_m, du_m/dt) at tick k + 1 and the state there."""
-        c, memory = state.c, state.memory
-        if state.k % self.ratio == 0:
-            c, memory = self._update(state.k * self.dt_s, memory, state.task, nav, airspeed_mps)
-        nxt = OuterState(state.k + 1, self.shaper.advance(state.z, c), c, memory, state.task)
+        if self.updates_at(state.k):
+            c, memory = self._update(state.k * self.dt_s, state.memory, state.task, nav, airspeed_mps)
+            state = OuterState(state.k, state.z, c, memory, state.task)
+        return self.hold_step(state)
+
+    def updates_at(self, k: int) -> bool:
+        """Whether tick `k` updates the command (every `ratio` ticks from tick 0)."""
+        return k % self.ratio == 0
+
+    def hold_step(self, state: OuterState) -> tuple[np.ndarray, np.ndarray, OuterState]:
+        """`step` from a tick that does not update the command (or after its update): it reads neither the
+        navigation nor the airspeed. Returns (u_m, du_m/dt) at tick k + 1 and the state there."""
+        nxt = OuterState(state.k + 1, self.shaper.advance(state.z, state.c), state.c, state.memory, state.task)
         u, du = self.reference_input(nxt)
         return u, du, nxt
 

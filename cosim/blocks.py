@@ -1,4 +1,4 @@
-"""Ticks fused into compiled calls, when only the recorder watches the paper's law.
+"""Ticks fused into compiled calls, when only the recorder watches the paper's law (or, on JSBSim, the hold).
 
 `cosim.bridge.Loop` makes about ten Python calls per controller tick, a microsecond or more each. When
 nothing can change the flight from outside and nothing but the `Recorder` looks at it, the loop hands its
@@ -19,8 +19,11 @@ one the tick-by-tick loop records (tested):
 
 Ticks are fused (`FusedFlight.block_end`) only when all of this holds, else the loop flies tick by tick:
 - the observers are one `Recorder`, the loop is not paced (`speed` 0);
-- the controller is the paper's law alone (`FlightController` with no outer loop and no airspeed
-  filter), by its compiled kernel;
+- the controller is the paper's law (`FlightController`), by its compiled kernel: alone, or on JSBSim also
+  under the outer loop and the airspeed filter (the hold). The outer loop's update ticks (every
+  `OuterLoop.ratio` ticks) are the loop's, tick by tick; a block holds the ticks between two of them, whose
+  u_m and du_m/dt come from the outer loop's own `hold_step`, evaluated before the block, and whose airspeed
+  filter is compiled (`_fed_airspeed`, the arithmetic of `FlightController.step`);
 - no gain change or reposition is pending;
 - the block's ticks are calm, all before the gust's first tick or all after it has passed, or on JSBSim all
   the gust's (a block that ends when the gust has passed; the first tick, which sends the calm, is a block
@@ -31,14 +34,17 @@ Ticks are fused (`FusedFlight.block_end`) only when all of this holds, else the 
 A block (or a tick) stops after a tick that the screen finds suspect (`cosim.tick_ops.clip_and_screen`), with that tick
 recorded and its plant steps not taken: the loop then asks `divergence_reason`, as after any tick.
 The reference input u_m(t_{k+1}) and its rate of each tick are evaluated before the block
-(`cosim.tick_ops.ReferenceRows`).
+(`cosim.tick_ops.ReferenceRows`, or the outer loop's `hold_step`).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from controller.guided import FlightController, FlightState
+from controller.outer_loop import V, OuterState
 from cosim.aircraft import ALPHA_LIMIT_RAD
 from cosim.tick_ops import BLOCK_TICKS, ReferenceRows, copy_into, copy_rows_into, rise_step
 from cosim.tick_ops import command as _command
@@ -59,6 +65,7 @@ _LAT, _LON, _NORTH, _EAST = (TICK_SLICES[name].start for name in ("lat_deg", "lo
                                                                   "position_ned_m"))
 _EAST += 1
 _Y_MEAS, _AIRSPEED = TICK_SLICES["y_meas"].start, TICK_SLICES["airspeed_mps"].start
+_VELOCITY = TICK_SLICES["velocity_ned_mps"].start
 
 
 class FusedFlight:
@@ -70,6 +77,7 @@ class FusedFlight:
         self.blocks = isinstance(loop.plant, paper.PaperPlant)
         self.recorder: Recorder = loop.observers[0]
         rise = loop.controller.rise
+        self.outer = loop.controller.outer
         self.rise = rise
         consts, layout, starts = rise.kernel_arguments()
         at = np.array([TICK_SLICES[name].start for name in _TICK_FIELDS] + [starts[name] for name in _RISE_SLOTS],
@@ -77,8 +85,9 @@ class FusedFlight:
         self._tick = tick
         draws, _, power_sum, inv_snr = loop.noise.arrays_at(0)
         limits = np.array([self.plant.u_min, self.plant.u_max])
-        self._jsbsim = None if self.blocks else _Workspace(self.plant, rise, loop.state.rise, tick, power_sum, inv_snr,
-                                                           limits, at, loop.control_dt_s, loop.ratio)
+        self._jsbsim = None if self.blocks else _Workspace(self.plant, loop.controller, loop.state.rise, tick,
+                                                           power_sum, inv_snr, limits, at, loop.control_dt_s,
+                                                           loop.ratio)
         self._reference = ReferenceRows(rise.reference, rise.dt_s,
                                         None if self._jsbsim is None else self._jsbsim.reference)
         """Per tick of a block u_m and du_m/dt at t_{k+1}."""
@@ -94,8 +103,9 @@ class FusedFlight:
         """The fused ticks of `loop` when its settings allow them (module docstring), else None."""
         ctrl = loop.controller
         if (numba is None or loop.speed > 0 or len(loop.observers) != 1 or type(loop.observers[0]) is not Recorder
-                or not isinstance(ctrl, FlightController) or ctrl.outer is not None
-                or ctrl.airspeed_filter is not None or ctrl.rise.implementation != "compiled"):
+                or not isinstance(ctrl, FlightController) or ctrl.rise.implementation != "compiled"
+                or (isinstance(loop.plant, paper.PaperPlant)
+                    and (ctrl.outer is not None or ctrl.airspeed_filter is not None))):
             return None
         return FusedFlight(loop, tick)
 
@@ -106,6 +116,10 @@ class FusedFlight:
         if loop.gains.pending or loop.tasks.pending:
             return k
         end = min(loop.n_ticks, k + BLOCK_TICKS)
+        if self.outer is not None:  # the outer loop's updates are the loop's
+            if self.outer.updates_at(k):
+                return k
+            end = min(end, (k // self.outer.ratio + 1) * self.outer.ratio)
         if not loop.gust.finished:
             if k >= self._calm_until:  # the gust's ticks: on JSBSim a block in the gust, to its end at most
                 if self.blocks:
@@ -122,18 +136,26 @@ class FusedFlight:
         suspect (recorded, its plant steps not taken)."""
         loop, rise, plant, tick = self.loop, self.rise, self.plant, self._tick
         rise_state = loop.state.rise
-        self._reference.fill(rise_state.k + 1, end - k)
+        outer_states = None
+        if self.outer is None:
+            self._reference.fill(rise_state.k + 1, end - k)
+        else:
+            outer_states = self._hold_rows(loop.state.outer, end - k)
         _, draws_start, _, _ = loop.noise.arrays_at(k)  # draws the next block of normals, in place, when due
         rows, saturated_rows, row0 = self.recorder.arrays()
         if not self.blocks:
             work = self._jsbsim
-            work.load(rise_state.data, rise.gains_rows(rise_state), row0, draws_start)
+            work.load(rise_state.data, rise.gains_rows(rise_state), row0, draws_start, loop.state.wind_mps)
             loop.show_gust(work.data)  # the gust changes only in the plant's steps
             calm = loop.gust.finished or 0 < k < self._calm_until
             try:
                 return work.fly(k, end, rows, saturated_rows, self._draws, None if calm else loop)
             finally:  # after a Ctrl-C too: the ticks recorded so far stay recorded
-                self._end_block(k, rise_state, work.unload(saturated_rows), work.rows_written)
+                flown = work.rows_written
+                wind, airspeed = work.airspeed()
+                self._end_block(k, rise_state, work.unload(saturated_rows), flown,
+                                None if outer_states is None else outer_states[flown],
+                                None if loop.state.wind_mps is None else wind, airspeed)
         loop.show_gust(tick.data)  # the gust changes only in the plant's steps
         control = (rows, saturated_rows, row0, draws_start, rise_state.data, rise.gains_rows(rise_state),
                    *self._control)
@@ -142,15 +164,28 @@ class FusedFlight:
         block = rows[row0:row0 + flown]
         block[:, _LAT], block[:, _LON] = plant.frame.geodetic(block[:, _NORTH], block[:, _EAST])
         tick.data[_LAT], tick.data[_LON] = block[-1, _LAT], block[-1, _LON]
-        self._end_block(k, rise_state, data, flown)
+        self._end_block(k, rise_state, data, flown, None, None,
+                        float(self._tick.y_meas[V]) + loop.controller.airspeed_datum_mps)
         return flown, suspect
 
-    def _end_block(self, k: int, rise_state, data: np.ndarray, flown: int) -> None:
-        """The recorder's count, the loop's state and the tick's number after `flown` ticks from tick `k`."""
+    def _hold_rows(self, state: OuterState, n: int) -> list[OuterState]:
+        """u_m and du_m/dt at t_{k+1} of the next `n` ticks, none of them an update, by the outer loop's own
+        `hold_step` into the block's reference rows; returns its states from tick k on (n + 1 of them)."""
+        rows, states = self._jsbsim.reference, [state]
+        for j in range(n):
+            u, du, state = self.outer.hold_step(state)
+            rows[j, 0], rows[j, 1] = u, du
+            states.append(state)
+        return states
+
+    def _end_block(self, k: int, rise_state, data: np.ndarray, flown: int, outer: OuterState | None,
+                   wind_mps: float | None, airspeed_mps: float) -> None:
+        """The recorder's count, the loop's state and the tick's number after `flown` ticks from tick `k`:
+        the outer loop's state, the filter's wind and the airspeed the law was fed after them."""
         loop = self.loop
         self.recorder.wrote(flown)
-        loop.state = FlightState(self.rise.state_after(rise_state, data, flown), None, None,
-                                 float(self._tick.y_meas[1]) + loop.controller.airspeed_datum_mps)
+        if flown:
+            loop.state = FlightState(self.rise.state_after(rise_state, data, flown), outer, wind_mps, airspeed_mps)
         self._tick.k = k + flown - 1
 
 
@@ -159,16 +194,22 @@ class _Workspace:
     its layout and the block's two ints in one int array `fi`. `load` fills it from the loop's state before
     a block, `unload` hands it back."""
 
-    _SLOTS = ("raw", "data", "rise", "power_sum", "commands", "reference",
-              "telemetry", "trim_u_si", "limits", "inv_snr", "dt", "rise_consts")  # from `telemetry` on: fixed
+    _SLOTS = ("raw", "data", "rise", "power_sum", "commands", "reference", "law_y", "airspeed",
+              "telemetry", "trim_u_si", "limits", "inv_snr", "dt", "rise_consts", "filter")  # from `telemetry`
+    """The slots of `ws`, in order (`_jsbsim_tick` knows them by these positions); from `telemetry` on they
+    are fixed. `law_y` (m): the outputs the law is fed; `airspeed`: [the filter's wind, the airspeed the law
+    is fed] (m/s); `filter`: [on, the filter's gain per tick, the v output's datum (m/s)]."""
 
-    def __init__(self, plant, rise, rise_state, tick: Tick, power_sum, inv_snr, limits, at, control_dt_s: float,
-                 ratio: int) -> None:
+    def __init__(self, plant, controller: FlightController, rise_state, tick: Tick, power_sum, inv_snr, limits, at,
+                 control_dt_s: float, ratio: int) -> None:
+        rise, airspeed_filter = controller.rise, controller.airspeed_filter
         consts, layout, _ = rise.kernel_arguments()
         self.plant, self.tick, self.power_sum, self._steps = plant, tick, power_sum, range(ratio)
-        fixed = (plant.telemetry_consts, plant.trim.u_si, limits, inv_snr, control_dt_s, consts)
+        filtering = (0.0, 0.0) if airspeed_filter is None else (1.0, airspeed_filter.gain)
+        fixed = (plant.telemetry_consts, plant.trim.u_si, limits, inv_snr, control_dt_s, consts,
+                 (*filtering, controller.airspeed_datum_mps))
         sizes = (plant.raw.size, tick.data.size, rise_state.data.size, power_sum.size, 4, BLOCK_TICKS * 2 * rise.m,
-                 *(np.size(f) for f in fixed))
+                 rise.m, 2, *(np.size(f) for f in fixed))
         starts = np.cumsum((0, *sizes))
         self.ws = np.zeros(starts[-1])
         # ints: row0, draws_start, the rows written, the slots' starts (and the end), `at`, the kernel's layout
@@ -187,13 +228,21 @@ class _Workspace:
         """The ticks of the block recorded so far."""
         return int(self.fi[2])
 
-    def load(self, rise_data: np.ndarray, gains: np.ndarray, row0: int, draws_start: int) -> None:
+    def load(self, rise_data: np.ndarray, gains: np.ndarray, row0: int, draws_start: int,
+             wind_mps: float | None) -> None:
+        """Fill it for a block: `wind_mps` is the airspeed filter's state (None: no filter)."""
         v = self._views
         v["data"][:] = self.tick.data
         v["rise"][:] = rise_data.ravel()
         self._gains = gains
         v["power_sum"][:] = self.power_sum.ravel()
+        v["airspeed"][0] = 0.0 if wind_mps is None else wind_mps
         self.fi[0], self.fi[1], self.fi[2] = row0, draws_start, 0
+
+    def airspeed(self) -> tuple[float, float]:
+        """(the airspeed filter's wind, the airspeed the law was fed) after the ticks flown (m/s)."""
+        wind, fed = self._views["airspeed"].tolist()
+        return wind, fed
 
     def unload(self, saturated_rows: np.ndarray) -> np.ndarray:
         """Hand the block's end back (the tick's data and saturation flags, the noise's power sums); returns
@@ -303,25 +352,49 @@ def _jsbsim_tick(k, j, ws, fi, gains, rows, saturated_rows, draws):
     once): the plant's telemetry from the raw readings, the time, the controller's part (`_measured`, the
     law's kernel, `_commanded`: the saturation flags straight into the recorder's row), JSBSim's four
     normalised commands into their slot, the count of rows written. Returns whether the tick is suspect."""
-    w = fi[3:16]
-    at = fi[16:32]
-    layout = fi[32:]
+    w = fi[3:19]
+    at = fi[19:35]
+    layout = fi[35:]
     m = saturated_rows.shape[1]
     data = ws[w[1]:w[2]]
     rise = ws[w[2]:w[3]].reshape((1, w[3] - w[2]))
     reference = ws[w[5]:w[6]].reshape(((w[6] - w[5]) // (2 * m), 2, m))
-    telemetry(ws[w[0]:w[1]], ws[w[6]:w[7]], data)
-    data[at[0]] = k * ws[w[10]]
+    law_y = ws[w[6]:w[7]].reshape((1, m))
+    telemetry(ws[w[0]:w[1]], ws[w[8]:w[9]], data)
+    data[at[0]] = k * ws[w[12]]
     row = fi[0] + j
     y_meas = data[_Y_MEAS:_Y_MEAS + m].reshape((1, m))
-    _measured(k, rise, data, y_meas, ws[w[3]:w[4]].reshape((1, m)), ws[w[9]:w[10]].reshape((1, m)),
+    _measured(k, rise, data, y_meas, ws[w[3]:w[4]].reshape((1, m)), ws[w[11]:w[12]].reshape((1, m)),
               draws[k - fi[1]], at)
-    new = rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], ws[w[11]:w[12]], layout)
-    suspect = _commanded(row, rows, saturated_rows, new, data, saturated_rows[row], ws[w[8]:w[9]].reshape((2, m)),
-                         at)
+    _fed_airspeed(data, y_meas, law_y, ws[w[7]:w[8]], ws[w[14]:w[15]])
+    new = rise_step(k, rise, gains, law_y, reference[j, 0:1], reference[j, 1:2], ws[w[13]:w[14]], layout)
+    suspect = _commanded(row, rows, saturated_rows, new, data, saturated_rows[row],
+                         ws[w[10]:w[11]].reshape((2, m)), at)
     copy_rows_into(rise, new)
-    commands_norm_into(data[at[10]:at[10] + m], ws[w[7]:w[8]], ws[w[4]:w[5]])
+    commands_norm_into(data[at[10]:at[10] + m], ws[w[9]:w[10]], ws[w[4]:w[5]])
     fi[2] = j + 1
     return suspect
+
+
+@jit
+def _fed_airspeed(data, y_meas, law_y, airspeed, consts):
+    """What the law is fed at the tick (`controller.guided.FlightController.step`, its arithmetic): `law_y`
+    (1, m) the measured outputs `y_meas`, and airspeed[1] the pitot's airspeed (y_meas[v] + the datum); with
+    the filter on (`consts` = [on, gain, datum]) its estimate instead, from the ground speed of the tick's
+    GPS velocity in `data` (`Tick.data`), and airspeed[0], the filter's wind, stepped."""
+    for i in range(law_y.shape[1]):
+        law_y[0, i] = y_meas[0, i]
+    datum = consts[2]
+    pitot = y_meas[0, V] + datum
+    if consts[0] == 0.0:
+        airspeed[1] = pitot
+        return
+    vn, ve, vd = data[_VELOCITY], data[_VELOCITY + 1], data[_VELOCITY + 2]
+    ground = math.sqrt(vn * vn + ve * ve + vd * vd)
+    wind = airspeed[0]
+    estimate = ground + wind
+    airspeed[0] = wind + consts[1] * (pitot - ground - wind)
+    airspeed[1] = estimate
+    law_y[0, V] = estimate - datum
 
 

@@ -20,17 +20,32 @@ PAPER = FlightConfig(plant="paper", duration_s=4.5, gust=CosineGust(start_s=0.5)
                      x0=(0.5, 0.01, 0.02, 0.01, 0.01, 0.02, 0.02, 0.01))
 
 
+HOLD = FlightConfig(duration_s=2.5, gust=CosineGust(start_s=0.5))
+"""The default flight (the hold: the outer loop, the airspeed filter, anti-windup), with its gust at 0.5 s."""
+
+
 @pytest.mark.parametrize("config", [PAPER, dataclasses.replace(PAPER, seed=7, gust=None),
                                     dataclasses.replace(PAPER, duration_s=2.0, control_rate_hz=100.0),
                                     dataclasses.replace(PAPER, plant="jsbsim", duration_s=2.5, x0=(0.0,) * 8,
                                                         manoeuvre="paper", airspeed_filter_rps=0.0),
                                     dataclasses.replace(PAPER, plant="jsbsim", duration_s=3.0, x0=(0.0,) * 8,
                                                         manoeuvre="paper", airspeed_filter_rps=0.0,
-                                                        control_rate_hz=100.0)],
-                         ids=["gust", "calm", "diverging", "jsbsim", "jsbsim-diverging"])
-def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config):
+                                                        control_rate_hz=100.0),
+                                    HOLD, dataclasses.replace(HOLD, seed=3, airspeed_filter_rps=0.0),
+                                    dataclasses.replace(HOLD, seed=4, manoeuvre="loiter", turbulence="light")],
+                         ids=["gust", "calm", "diverging", "jsbsim", "jsbsim-diverging", "hold", "hold-pitot",
+                              "loiter"])
+def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config, monkeypatch):
     assert FusedFlight.for_loop(build_loop(config, [])[0], Tick()) is not None
     assert FusedFlight.for_loop(build_loop(config, [Idle()])[0], Tick()) is None
+    blocks, fly_block = [], FusedFlight.fly
+
+    def spy(fused, k, end):
+        flown, suspect = fly_block(fused, k, end)
+        blocks.append(flown)
+        return flown, suspect
+
+    monkeypatch.setattr(FusedFlight, "fly", spy)
     ticks = []
     fast = fly(config, progress=ticks.append)
     slow = fly(config, [Idle()])
@@ -42,9 +57,13 @@ def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config):
         assert fast.outcome.status == "diverged"
     else:
         assert fast.outcome.status == "completed" and (config.plant == "jsbsim" or config.n_ticks > BLOCK_TICKS)
+        assert max(blocks) > 1
+    if config.effective_manoeuvre != "paper":  # the outer loop's updates fly tick by tick, between the blocks
+        ratio = build_loop(config, [])[0].controller.outer.ratio
+        assert max(blocks) == ratio - 1 and sum(blocks) == config.n_ticks - config.n_ticks // ratio
 
 
-def test_the_outer_loop_flies_tick_by_tick():
+def test_the_hold_on_the_paper_plant_flies_tick_by_tick():
     assert FusedFlight.for_loop(build_loop(dataclasses.replace(PAPER, manoeuvre="hold"), [])[0], Tick()) is None
 
 
