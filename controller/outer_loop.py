@@ -296,11 +296,14 @@ class OuterLoop:
 
     def reference_input(self, state: OuterState) -> tuple[np.ndarray, np.ndarray]:
         """(u_m, du_m/dt) at the state's tick."""
-        u, du = self.shaper.output(state.z)
-        if self.excitation is not None:
-            t_s = state.k * self.dt_s
-            u, du = u + self.excitation.u(t_s), du + self.excitation.u_rate(t_s)
-        return u, du
+        return self._with_excitation(state.k, *self.shaper.output(state.z))
+
+    def _with_excitation(self, k: int, u: np.ndarray, du: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The shaped (u, du/dt) at tick k plus the excitation's."""
+        if self.excitation is None:
+            return u, du
+        u_x, du_x = self.excitation.u_and_rate(k * self.dt_s)
+        return u + u_x, du + du_x
 
     def step(self, state: OuterState, nav: Navigation,
              airspeed_mps: float) -> tuple[np.ndarray, np.ndarray, OuterState]:
@@ -318,9 +321,9 @@ class OuterLoop:
     def hold_step(self, state: OuterState) -> tuple[np.ndarray, np.ndarray, OuterState]:
         """`step` from a tick that does not update the command (or after its update): it reads neither the
         navigation nor the airspeed. Returns (u_m, du_m/dt) at tick k + 1 and the state there."""
-        nxt = OuterState(state.k + 1, self.shaper.advance(state.z, state.c), state.c, state.memory, state.task)
-        u, du = self.reference_input(nxt)
-        return u, du, nxt
+        z, u, du = self.shaper.advance_with_output(state.z, state.c)
+        k = state.k + 1
+        return *self._with_excitation(k, u, du), OuterState(k, z, state.c, state.memory, state.task)
 
     def _swing(self, t_s: float) -> list[float]:
         """[theta_x, phi_x, psi_x, h_x] at t (zeros without an excitation)."""

@@ -68,7 +68,8 @@ class ReferenceShaper:
         e = expm(big * float(dt_s))
         self._step = np.hstack((e[:size, :size], e[:size, size:]))
         self._out = np.vstack((h, h @ a_z))
-        for arr in (self._step, self._out):
+        self._step_out = np.vstack((self._step, self._out @ self._step))
+        for arr in (self._step, self._out, self._step_out):
             arr.flags.writeable = False
         self.n_states, self.m = size, m
         self.omega_f_rps = w
@@ -80,6 +81,13 @@ class ReferenceShaper:
     def advance(self, z: np.ndarray, c: np.ndarray) -> np.ndarray:
         """z one tick later, with the command `c` (m) held over the tick."""
         return self._step @ np.concatenate((z, c))
+
+    def advance_with_output(self, z: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(z one tick later, and `output` there) by one product with the two stacked: the same up to
+        rounding, at half the cost of `advance` then `output`."""
+        out = self._step_out @ np.concatenate((z, c))
+        size, m = self.n_states, self.m
+        return out[:size], out[size:size + m], out[size + m:]
 
     def output(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(u, du/dt) of the shaped part at the state z, in the reference input's units (and per second)."""

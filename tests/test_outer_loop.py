@@ -40,6 +40,22 @@ def test_the_shaper_makes_the_reference_output_follow_its_filter_exactly():
     assert np.abs(shaper.shaped_output(z)).max() > 0.01  # it did follow something
 
 
+def test_the_stacked_step_is_advance_then_output_to_rounding():
+    """`advance_with_output`, the outer loop's tick between updates, against `advance` then `output`: one
+    product with the stacked matrices sums in another order, so they agree to rounding (1e-13 of the
+    largest term, for states and commands of order one)."""
+    shaper = ReferenceShaper(REF, 15.0, 1e-3)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        z, c = rng.normal(size=shaper.n_states), rng.normal(size=4)
+        z1, u1, du1 = shaper.advance_with_output(z, c)
+        expected = shaper.advance(z, c)
+        u, du = shaper.output(expected)
+        scale = np.abs(np.concatenate((z, c))).max() * max(np.abs(shaper._step_out).max(), 1.0)
+        for got, want in ((z1, expected), (u1, u), (du1, du)):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * scale)
+
+
 def test_the_shaped_input_is_continuously_differentiable_and_its_rate_exact():
     """Across a step of c, u and du/dt do not jump, and du/dt is the derivative of u: central differences
     over a tick of 1e-4 s (error O(dt^2 d3u/dt3) ~ 1e-7) away from the step, where d2u/dt2 jumps and the
