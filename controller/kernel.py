@@ -50,6 +50,17 @@ def implementation() -> str:
     return "reference" if _compiled is None else "compiled"
 
 
+def compiled_or_none(fn):
+    """`fn` compiled like the step (numba, cached beside its source) when the step is (`implementation`),
+    else None: a law's other loops-only kernels (`controller.shaper.hold_rows`) follow the step's switch, so
+    that the reference runs all numpy."""
+    if implementation() != "compiled":
+        return None
+    import numba
+
+    return numba.njit(cache=True)(fn)
+
+
 def unavailable_reason() -> str:
     """Why the reference runs instead of the kernel ('' when the kernel is in use)."""
     return _reason

@@ -78,8 +78,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from controller.reference import PAPER_EXCITATION, ReferenceModel, SineExcitation
-from controller.shaper import ReferenceShaper
+from controller import kernel
+from controller.reference import PAPER_EXCITATION, ReferenceModel, SineExcitation, sine_rows
+from controller.shaper import ReferenceShaper, hold_rows
 
 GRAVITY_MPS2 = 9.81
 Q, V, P, R = range(4)
@@ -282,6 +283,9 @@ class OuterLoop:
         self.airspeed_datum_mps = float(airspeed_datum_mps)
         self.shaper = ReferenceShaper(reference, gains.omega_f_rps, self.dt_s)
         self.excitation = excitation
+        self._hold_rows, self._sine_rows = kernel.compiled_or_none(hold_rows), kernel.compiled_or_none(sine_rows)
+        """The ticks between updates compiled (`controller.shaper.hold_rows`, the excitation's
+        `controller.reference.sine_rows`), or None: the numpy reference."""
         self.swing = None if excitation is None else ExcitationSwing(reference, excitation, airspeed_datum_mps)
         self.m = reference.n_outputs
 
@@ -320,10 +324,37 @@ class OuterLoop:
 
     def hold_step(self, state: OuterState) -> tuple[np.ndarray, np.ndarray, OuterState]:
         """`step` from a tick that does not update the command (or after its update): it reads neither the
-        navigation nor the airspeed. Returns (u_m, du_m/dt) at tick k + 1 and the state there."""
-        z, u, du = self.shaper.advance_with_output(state.z, state.c)
-        k = state.k + 1
-        return *self._with_excitation(k, u, du), OuterState(k, z, state.c, state.memory, state.task)
+        navigation nor the airspeed. Returns (u_m, du_m/dt) at tick k + 1 and the state there. Compiled
+        (`hold_rows`) when the law's step is, else in numpy (the reference)."""
+        if self._hold_rows is None:
+            z, u, du = self.shaper.advance_with_output(state.z, state.c)
+            k = state.k + 1
+            return *self._with_excitation(k, u, du), OuterState(k, z, state.c, state.memory, state.task)
+        rows, zs = self.hold_rows(state, np.empty((1, 2, self.m)))
+        return rows[0, 0], rows[0, 1], self.state_after(state, zs, 1)
+
+    def hold_rows(self, state: OuterState, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """`hold_step` for the n = len(rows) ticks from `state` on, none of them an update, in one call:
+        (rows (n, 2, m), u_m and du_m/dt at ticks k + 1 .. k + n; the shaper's states at ticks k .. k + n,
+        (n + 1, size); `state_after` makes the outer loop's)."""
+        n = rows.shape[0]
+        zs = np.empty((n + 1, self.shaper.n_states))
+        if self._hold_rows is not None:
+            excitation = np.zeros((n, 2, self.m))
+            if self.excitation is not None:
+                self._sine_rows(*self.excitation.rows_args(), state.k + 1, n, self.dt_s, excitation)
+            self._hold_rows(self.shaper.stacked, state.z, state.c, excitation, rows, zs)
+            return rows, zs
+        zs[0] = state.z
+        for j in range(rows.shape[0]):
+            rows[j, 0], rows[j, 1], state = self.hold_step(state)
+            zs[j + 1] = state.z
+        return rows, zs
+
+    @staticmethod
+    def state_after(state: OuterState, zs: np.ndarray, j: int) -> OuterState:
+        """The outer loop's state j ticks after `state`, from `hold_rows`'s shaper states `zs`."""
+        return OuterState(state.k + j, zs[j], state.c, state.memory, state.task)
 
     def _swing(self, t_s: float) -> list[float]:
         """[theta_x, phi_x, psi_x, h_x] at t (zeros without an excitation)."""

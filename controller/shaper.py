@@ -82,6 +82,12 @@ class ReferenceShaper:
         """z one tick later, with the command `c` (m) held over the tick."""
         return self._step @ np.concatenate((z, c))
 
+    @property
+    def stacked(self) -> np.ndarray:
+        """[the step; the output after it] ((size + 2m) x (size + m)), read-only: `advance_with_output`'s
+        product and `hold_rows`'s."""
+        return self._step_out
+
     def advance_with_output(self, z: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(z one tick later, and `output` there) by one product with the two stacked: the same up to
         rounding, at half the cost of `advance` then `output`."""
@@ -97,3 +103,30 @@ class ReferenceShaper:
     def shaped_output(self, z: np.ndarray) -> np.ndarray:
         """y_d = F(s) c at the state z (m), the reference output the shaped input produces from rest."""
         return z[:self.m]
+
+
+
+def hold_rows(step_out, z0, c, excitation, rows, zs):
+    """`ReferenceShaper.advance_with_output` for n ticks of a held command, written out as loops for a
+    compiler (`controller.outer_loop.OuterLoop.hold_step`): from the shaper state `z0` at tick k and the
+    command `c` (m), zs[j + 1] (n + 1, size) is the state at tick k + j + 1 and rows[j, 0], rows[j, 1]
+    ((n, 2, m)) u_m and du_m/dt there, the shaped part plus `excitation[j]` (n, 2, m: the excitation's,
+    `controller.reference.sine_rows`); `step_out` is `ReferenceShaper.stacked`. Its sums run in another
+    order than numpy's product: it agrees with the numpy tick to rounding (tested)."""
+    size, m, n = z0.shape[0], c.shape[0], rows.shape[0]
+    v = np.empty(size + m)
+    for i in range(size):
+        zs[0, i] = z0[i]
+    for i in range(m):
+        v[size + i] = c[i]
+    for j in range(n):
+        for i in range(size):
+            v[i] = zs[j, i]
+        for r in range(size + 2 * m):
+            acc = 0.0
+            for q in range(size + m):
+                acc += step_out[r, q] * v[q]
+            if r < size:
+                zs[j + 1, r] = acc
+            else:
+                rows[j, (r - size) // m, (r - size) % m] = acc + excitation[j, (r - size) // m, (r - size) % m]

@@ -22,8 +22,9 @@ Ticks are fused (`FusedFlight.block_end`) only when all of this holds, else the 
 - the controller is the paper's law (`FlightController`), by its compiled kernel: alone, or on JSBSim also
   under the outer loop and the airspeed filter (the hold). The outer loop's update ticks (every
   `OuterLoop.ratio` ticks) are the loop's, tick by tick; a block holds the ticks between two of them, whose
-  u_m and du_m/dt come from the outer loop's own `hold_step`, evaluated before the block, and whose airspeed
-  filter is compiled (`_fed_airspeed`, the arithmetic of `FlightController.step`);
+  u_m and du_m/dt come from the outer loop's own `hold_rows` (its `hold_step`s in one compiled call),
+  evaluated before the block, and whose airspeed filter is compiled (`_fed_airspeed`, the arithmetic of
+  `FlightController.step`);
 - no gain change or reposition is pending;
 - the block's ticks are calm, all before the gust's first tick or all after it has passed, or on JSBSim all
   the gust's (a block that ends when the gust has passed; the first tick, which sends the calm, is a block
@@ -34,7 +35,7 @@ Ticks are fused (`FusedFlight.block_end`) only when all of this holds, else the 
 A block (or a tick) stops after a tick that the screen finds suspect (`cosim.tick_ops.clip_and_screen`), with that tick
 recorded and its plant steps not taken: the loop then asks `divergence_reason`, as after any tick.
 The reference input u_m(t_{k+1}) and its rate of each tick are evaluated before the block
-(`cosim.tick_ops.ReferenceRows`, or the outer loop's `hold_step`).
+(`cosim.tick_ops.ReferenceRows`, or the outer loop's `hold_rows`).
 """
 
 from __future__ import annotations
@@ -136,11 +137,11 @@ class FusedFlight:
         suspect (recorded, its plant steps not taken)."""
         loop, rise, plant, tick = self.loop, self.rise, self.plant, self._tick
         rise_state = loop.state.rise
-        outer_states = None
-        if self.outer is None:
+        outer, zs = loop.state.outer, None
+        if outer is None:
             self._reference.fill(rise_state.k + 1, end - k)
-        else:
-            outer_states = self._hold_rows(loop.state.outer, end - k)
+        else:  # the outer loop's own ticks between its updates (`OuterLoop.hold_rows`)
+            _, zs = self.outer.hold_rows(outer, self._jsbsim.reference[:end - k])
         _, draws_start, _, _ = loop.noise.arrays_at(k)  # draws the next block of normals, in place, when due
         rows, saturated_rows, row0 = self.recorder.arrays()
         if not self.blocks:
@@ -154,7 +155,7 @@ class FusedFlight:
                 flown = work.rows_written
                 wind, airspeed = work.airspeed()
                 self._end_block(k, rise_state, work.unload(saturated_rows), flown,
-                                None if outer_states is None else outer_states[flown],
+                                None if outer is None else self.outer.state_after(outer, zs, flown),
                                 None if loop.state.wind_mps is None else wind, airspeed)
         loop.show_gust(tick.data)  # the gust changes only in the plant's steps
         control = (rows, saturated_rows, row0, draws_start, rise_state.data, rise.gains_rows(rise_state),
@@ -168,15 +169,6 @@ class FusedFlight:
                         float(self._tick.y_meas[V]) + loop.controller.airspeed_datum_mps)
         return flown, suspect
 
-    def _hold_rows(self, state: OuterState, n: int) -> list[OuterState]:
-        """u_m and du_m/dt at t_{k+1} of the next `n` ticks, none of them an update, by the outer loop's own
-        `hold_step` into the block's reference rows; returns its states from tick k on (n + 1 of them)."""
-        rows, states = self._jsbsim.reference, [state]
-        for j in range(n):
-            u, du, state = self.outer.hold_step(state)
-            rows[j, 0], rows[j, 1] = u, du
-            states.append(state)
-        return states
 
     def _end_block(self, k: int, rise_state, data: np.ndarray, flown: int, outer: OuterState | None,
                    wind_mps: float | None, airspeed_mps: float) -> None:

@@ -2,15 +2,16 @@
 loiter on the loop's design model (an aircraft that flies y = y_m exactly), the airspeed filter, the
 task checks. The flights on both plants are in `test_holds.py`."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
-from controller import PAPER_EXCITATION, ReferencePropagator, paper_reference_model
+from controller import PAPER_EXCITATION, ReferencePropagator, kernel, paper_reference_model
 from controller.airspeed_filter import AirspeedFilter
-from controller.outer_loop import (GRAVITY_MPS2, Navigation, OuterGains, OuterLoop, Task, min_loiter_radius_m,
-                                   wrap_pi)
+from controller.outer_loop import (GRAVITY_MPS2, HOLD_EXCITATION, Navigation, OuterGains, OuterLoop, Task,
+                                   min_loiter_radius_m, wrap_pi)
 from controller.shaper import ReferenceShaper
 from cosim.paper_data import C as PAPER_C
 
@@ -54,6 +55,35 @@ def test_the_stacked_step_is_advance_then_output_to_rounding():
         scale = np.abs(np.concatenate((z, c))).max() * max(np.abs(shaper._step_out).max(), 1.0)
         for got, want in ((z1, expected), (u1, u), (du1, du)):
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * scale)
+
+
+@pytest.mark.parametrize("excitation", [HOLD_EXCITATION, None], ids=["excitation", "none"])
+def test_the_compiled_ticks_between_updates_are_the_numpy_ticks_to_rounding(monkeypatch, excitation):
+    """`hold_step` compiled (`controller.shaper.hold_rows`) against the numpy reference (`COSIM_REFERENCE_STEP`),
+    over 4000 ticks of commands held in random steps, the excitation fading in over its first 12.6 s and
+    after it: the sums run in another order, so 1e-12 of the largest value."""
+    dt = 1e-3
+    if kernel.implementation() != "compiled":
+        pytest.skip(f"no compiled kernel here: {kernel.unavailable_reason()}")
+    compiled = OuterLoop(REF, dt, 25.0, OuterGains(), excitation)
+    monkeypatch.setattr(kernel, "_reason", kernel.unavailable_reason())  # the switch notes why; restored after
+    monkeypatch.setenv(kernel.ENV_REFERENCE, "1")
+    reference = OuterLoop(REF, dt, 25.0, OuterGains(), excitation)
+    rng = np.random.default_rng(11)
+    for start in (0, 20000):  # fading in, and after the fade
+        a = b = dataclasses.replace(compiled.initial_state(Navigation(0, 0, 0, 60, 0, 0, 25, 0, 0), Task()), k=start)
+        got, want = [], []
+        for k in range(2000):
+            if k % 20 == 0:
+                a = b = dataclasses.replace(a, c=rng.normal(size=4) * 0.1, z=b.z)
+            ua, dua, a = compiled.hold_step(a)
+            ub, dub, b = reference.hold_step(b)
+            got.append(np.concatenate((ua, dua, a.z)))
+            want.append(np.concatenate((ub, dub, b.z)))
+            a = b  # each tick from the reference's state, so that rounding does not build up
+        got, want = np.array(got), np.array(want)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+        assert np.abs(want).max() > 0.01  # something was shaped
 
 
 def test_the_shaped_input_is_continuously_differentiable_and_its_rate_exact():
