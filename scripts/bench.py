@@ -87,6 +87,15 @@ compiled call for the law's part plus Python around the plant's steps, 23.7 us p
 gusts included, are one compiled call (`cosim.fleet_law`): a row's 30 000 ticks take 118 calls, 0.51 s of
 its 0.62 s under cProfile on the slow day; building its controller took 0.06 s of the rest (0.2 s before:
 the RMS of its regressor signals is now a prefix scan).
+
+The hold (`hold`) flew tick by tick: 116 us per tick (hold/a 7.38, the bare step 7.0 us), the outer loop's
+`hold_step` 27 us of it. Now on JSBSim the 19 ticks between two of the outer loop's updates are fused ticks
+(`cosim.blocks`), their reference input one compiled `OuterLoop.hold_rows` call per block and the airspeed
+filter inside the fused call; the update ticks are the loop's: hold/a 3.13 with `hold_rows` in numpy, 2.40
+compiled (54 us per tick with the bare step at 11.0 us); the tick-by-tick `hold_step` takes 9-11 us.
+A JSBSim fleet flew one tick per pass of its loop; now blocks of ticks between the ends of flights, its law's
+compiled tick and the flights' JSBSim calls, without the loop's bookkeeping: 5-14 % quicker in three of four
+alternated rounds, within the bench's noise (fleet/afleet 1.31 before, 1.36 and 1.32 after).
 """
 
 from __future__ import annotations
