@@ -69,6 +69,10 @@ shares are what compares:
       divergence check, outputs         1.7 (2 %)        -               -              -
     total                              76.9            28.9            27.7           32.3
 
+Rerun at the end of the latest round, on a slow moment (JSBSim's two steps 25.0 us): steps 61 %, readings 3.3 us
+(8 %), the fused call 7.4 us (18 %: it now feeds the airspeed filter too, a copy when it is off), writes 0.6 us
+(2 %), glue 4.5 us (11 %), total 40.8 us: the same shares as "now".
+
 (Round 2's glue held the new RISE and flight states built every tick, 2 us, and the stepping around JSBSim's
 calls; now those are built once per block of up to 256 ticks. The reference input of a block is computed
 before it by one compiled call, `cosim.tick_ops.ReferenceRows`.)
@@ -79,7 +83,8 @@ call each); in round 1 the tick was 19.7 us: controller 5.5, sample 1.8, noise 1
 ticks are one compiled call (`cosim.blocks`); now their reference input is one compiled call per block too
 (it was about 3 us per tick in Python). `--profile` now, on the slow day: 7.0 us per tick, of which the
 fused blocks 3.2 us (46 %), the gust's 1.3 s flown tick by tick (the components listed, 2.0 us spread over
-the whole flight) and the loop's own Python 1.8 us.
+the whole flight) and the loop's own Python 1.8 us; rerun at the end of the latest round: 10.8 us, the fused
+blocks 4.6 us (43 %), the loop's Python 2.8 us (26 %).
 
 The paper study (`paper1`, `paperN`): a table row is a fleet of 5 paper-plant flights. Its tick was one
 compiled call for the law's part plus Python around the plant's steps, 23.7 us per tick of the fleet
