@@ -14,9 +14,9 @@ Each controller tick `k` (time `t_s = k * control_dt_s`):
 The bridge knows the controller only through the `Controller` protocol below, and the plant through
 `cosim.plants.base.Plant`.
 
-With only the recorder watching the paper's law and nothing to change the flight from outside, the loop
-fuses these steps into compiled calls (`cosim.blocks`: one per tick on JSBSim, one per block of ticks on
-the paper plant), with the same results.
+With only the recorder watching the paper's law (or the hold, on JSBSim) and nothing to change the flight from
+outside, the loop fuses these steps into compiled calls (`cosim.blocks`: one per tick on JSBSim, one per block
+of ticks on the paper plant), with the same results.
 
 The loop stops early on divergence (non-finite signals, |alpha| beyond the aero model's range, altitude
 below 0) or Ctrl-C; the observers' `on_end` runs in every case, so no recorded data is lost.
