@@ -53,12 +53,18 @@ def implementation() -> str:
 def compiled_or_none(fn):
     """`fn` compiled like the step (numba, cached beside its source) when the step is (`implementation`),
     else None: a law's other loops-only kernels (`controller.shaper.hold_rows`) follow the step's switch, so
-    that the reference runs all numpy."""
+    that the reference runs all numpy. One dispatcher per function and process, so that each flight does
+    not load the machine code again."""
     if implementation() != "compiled":
         return None
-    import numba
+    if fn not in _others:
+        import numba
 
-    return numba.njit(cache=True)(fn)
+        _others[fn] = numba.njit(cache=True)(fn)
+    return _others[fn]
+
+
+_others: dict = {}
 
 
 def unavailable_reason() -> str:

@@ -169,7 +169,6 @@ class FusedFlight:
                         float(self._tick.y_meas[V]) + loop.controller.airspeed_datum_mps)
         return flown, suspect
 
-
     def _end_block(self, k: int, rise_state, data: np.ndarray, flown: int, outer: OuterState | None,
                    wind_mps: float | None, airspeed_mps: float) -> None:
         """The recorder's count, the loop's state and the tick's number after `flown` ticks from tick `k`:
