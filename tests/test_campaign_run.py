@@ -22,6 +22,7 @@ import pytest
 from cosim.campaign.executors import LocalPool, WorkerLost
 from cosim.campaign.store import WALL_COLUMNS
 from cosim.cli import main
+from cosim.compiled import FIRST_COMPILE_NOTICE
 
 CAMPAIGN = """
 name = "twelve"
@@ -227,6 +228,28 @@ def _die_on_one(x: int) -> int:
     if x == 1:
         os.kill(os.getpid(), signal.SIGKILL)
     return 10 * x
+
+
+def _compile_something(x):
+    import numba
+
+    @numba.njit(cache=False)  # a new function at every call: a compile in whichever worker runs it
+    def twice(v):
+        return 2 * v
+
+    return os.getpid(), twice(x)
+
+
+def test_the_pools_first_worker_alone_announces_a_compile(capfd):
+    pool = LocalPool(2)
+    try:
+        results = [f.result(timeout=120) for f in [pool.submit(_compile_something, x) for x in range(8)]]
+    finally:
+        pool.shutdown()
+    assert [r[1] for r in results] == [2 * x for x in range(8)]
+    if len({r[0] for r in results}) < 2:
+        pytest.skip("one worker ran every call: the other's silence is not shown")
+    assert capfd.readouterr().err.count(FIRST_COMPILE_NOTICE) == 1  # both compiled; the first worker said so
 
 
 def test_a_dead_local_worker_fails_only_its_own_call():

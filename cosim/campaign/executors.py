@@ -30,6 +30,7 @@ import queue
 import re
 import signal
 import socket
+import sys
 import threading
 import traceback
 from dataclasses import dataclass
@@ -54,10 +55,24 @@ class Pool:
     description: str
 
 
-def _worker_main(conn) -> None:
-    """A local worker: run `(fn, args)` calls from `conn` until told to stop; Ctrl-C is the parent's business."""
+def _worker_main(conn, announce: bool) -> None:
+    """A local worker: run `(fn, args)` calls from `conn` until told to stop; Ctrl-C is the parent's business.
+    The pool's first worker (`announce`) says on stderr when numba first compiles, the line `cosim fly`
+    prints (`cosim.compiled.first_compile_announced`): on a fresh install every worker compiles the same
+    kernels at once, and one line says so for all of them."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     conn.send("ready")
+    if not announce:
+        _serve(conn)
+        return
+    from cosim.compiled import first_compile_announced  # numba, in the worker only
+
+    with first_compile_announced(lambda notice: print(notice, file=sys.stderr, flush=True)):
+        _serve(conn)
+
+
+def _serve(conn) -> None:
+    """`_worker_main`'s calls."""
     while True:
         call = conn.recv()
         if call is None:
@@ -83,7 +98,7 @@ class LocalPool(cf.Executor):
         self._lock = threading.Lock()
         self._processes: set = set()
         self._closed = False
-        started = [self._launch() for _ in range(workers)]
+        started = [self._launch(announce=i == 0) for i in range(workers)]
         self._threads = [threading.Thread(target=self._feed, args=(self._ready(*pair),), daemon=True,
                                           name=f"cosim-worker-{i}") for i, pair in enumerate(started)]
         for thread in self._threads:
@@ -98,9 +113,9 @@ class LocalPool(cf.Executor):
         self._calls.put((future, fn, args))
         return future
 
-    def _launch(self):
+    def _launch(self, announce: bool = False):
         parent, child = self._context.Pipe()
-        process = self._context.Process(target=_worker_main, args=(child,), daemon=True)
+        process = self._context.Process(target=_worker_main, args=(child, announce), daemon=True)
         process.start()
         child.close()
         with self._lock:
