@@ -340,13 +340,15 @@ class OuterLoop:
         n = rows.shape[0]
         zs = np.empty((n + 1, self.shaper.n_states))
         if self._hold_rows is not None:
-            excitation = np.zeros((n, 2, self.m))
-            if self.excitation is not None:
+            if self.excitation is None:
+                excitation = np.zeros((n, 2, self.m))
+            else:  # every row written
+                excitation = np.empty((n, 2, self.m))
                 self._sine_rows(*self.excitation.rows_args(), state.k + 1, n, self.dt_s, excitation)
             self._hold_rows(self.shaper.stacked, state.z, state.c, excitation, rows, zs)
             return rows, zs
         zs[0] = state.z
-        for j in range(rows.shape[0]):
+        for j in range(n):
             rows[j, 0], rows[j, 1], state = self.hold_step(state)
             zs[j + 1] = state.z
         return rows, zs

@@ -81,9 +81,9 @@ class SineExcitation:
             arr = np.array(getattr(self, name[1:]), dtype=float)
             arr.flags.writeable = False
             object.__setattr__(self, name, arr)
-        object.__setattr__(self, "_rate_amplitude", self._amplitude * self.omega_rps)
-        object.__setattr__(self, "_slots", tuple(zip(self._offset.tolist(), self._amplitude.tolist(),
-                                                     self._rate_amplitude.tolist())))
+        object.__setattr__(self, "_slots", tuple((offset, amplitude, amplitude * self.omega_rps) for offset, amplitude
+                                                 in zip(self._offset.tolist(), self._amplitude.tolist())))
+        """Per input (offset, amplitude, amplitude * omega_rps), as floats for `u_and_rate`."""
 
     def fade(self, t_s: float) -> tuple[float, float]:
         """(w(t), dw/dt(t))."""

@@ -105,7 +105,6 @@ class ReferenceShaper:
         return z[:self.m]
 
 
-
 def hold_rows(step_out, z0, c, excitation, rows, zs):
     """`ReferenceShaper.advance_with_output` for n ticks of a held command, written out as loops for a
     compiler (`controller.outer_loop.OuterLoop.hold_step`): from the shaper state `z0` at tick k and the
