@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import threading
@@ -59,19 +60,21 @@ class Chromium:
         self._session: str | None = None
 
     def __enter__(self) -> Chromium:
-        self._profile = tempfile.TemporaryDirectory(prefix="chromium-profile-")
+        self._profile = tempfile.TemporaryDirectory(prefix="chromium-profile-", ignore_cleanup_errors=True)
         to_browser_r, self._to_browser = os.pipe()
         self._from_browser, from_browser_w = os.pipe()
 
-        def wire_fds() -> None:
+        def wire_fds() -> None:  # dup2 onto the same number keeps close-on-exec, hence set_inheritable
             os.dup2(to_browser_r, 3)
             os.dup2(from_browser_w, 4)
+            os.set_inheritable(3, True)
+            os.set_inheritable(4, True)
 
         self._process = subprocess.Popen(
             [self.executable, *FLAGS, "--remote-debugging-pipe", f"--user-data-dir={self._profile.name}",
              "about:blank"],
             preexec_fn=wire_fds, close_fds=False, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL)
+            stderr=subprocess.DEVNULL, start_new_session=True)
         os.close(to_browser_r)
         os.close(from_browser_w)
         threading.Thread(target=self._read, daemon=True).start()
@@ -83,14 +86,32 @@ class Chromium:
         return self
 
     def __exit__(self, *exc) -> None:
-        self._process.terminate()
+        """Close the browser, then end its whole process group before the profile is removed.
+
+        Chromium's helper processes (renderer, GPU, crash handler) can outlive the main one and still write
+        into the profile, which made its removal fail with "Directory not empty"."""
+        try:
+            self.call("Browser.close", timeout_s=10.0)
+        except (OSError, TimeoutError):
+            pass
         try:
             self._process.wait(timeout=10)
         except subprocess.TimeoutExpired:
             self._process.kill()
             self._process.wait()
+        self._end_group()
         os.close(self._to_browser)
         self._profile.cleanup()
+
+    def _end_group(self, timeout_s: float = 10.0) -> None:
+        """SIGKILL what is left of the browser's process group and wait (bounded) until it is gone."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            try:
+                os.killpg(self._process.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                return
+            time.sleep(0.1)
 
     def _read(self) -> None:
         buffer = b""
