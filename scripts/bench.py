@@ -2,6 +2,8 @@
 
 Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim.config`):
 - `a`      the floor: bare JSBSim (`cosim.plants.fdm.JSBSimFDM`) stepping the stand-in from trim, trim controls held;
+- `along`  the same floor for as many simulated seconds as the fleet's flights together (`FLEET_N` x `FLEET_S`
+           = 960 s, about 15 s of wall time): the floor of `fleet` and `afleet`;
 - `b1`     the `cosim fly --gust` loop flying the paper's manoeuvre under the paper's law (`--manoeuvre
            paper --anti-windup off --airspeed-filter-rps 0`; default noise, recorder, no rerun, no MAVLink,
            speed 0); every case below but `hold` flies that manoeuvre;
@@ -29,12 +31,18 @@ Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim
            starting the pool is reported beside it. Reported: cases per minute, the 2-worker speed-up
            camp1/camp2 (target >= 1.8) and Dask's overhead dask2/camp2 - 1 (target <= 10 %).
 
-Method: every measurement runs in a fresh subprocess; the loop cases are interleaved with the floor between
-every two, a b1 a hold a b2 a c a fleet a afleet a, for `--reps` rounds (default 5), the sinks and the paper study for
-`--other-reps` rounds (default 1), and the median is reported. The headline ratios (`b1/a`, `c/a`,
-`fleet/a`, ...) are the medians over the rounds of each case against the mean of the two floors flown
+Method: every measurement runs in a fresh subprocess; the loop cases are interleaved with a floor between
+every two, a b1 a hold a b2 a c a along fleet along afleet along, for `--reps` rounds (default 5), the sinks and
+the paper study for `--other-reps` rounds (default 1), and the median is reported. The headline ratios (`b1/a`,
+`c/a`, `fleet/a`, ...) are the medians over the rounds of each case against the mean of the two floors flown
 around it: on a shared machine the speed drifts by tens of percent within a minute, and a case shares it
-best with its neighbours; beside them the ratios of the medians taken apart and of the fastest rounds. Timed is only the stepping: imports, aircraft loading, trim, the loop's construction and
+best with its neighbours; beside them the ratios of the medians taken apart (against `a`) and of the fastest
+rounds. Each case is flown between floors of about its own length (`FLOOR_OF`): the machine's slow spells
+last seconds, so a 1 s floor mostly misses them while a 20 s case always meets its share, and the median of
+short floors is the quiet machine's speed. Measured alternately, five rounds: `a` 6.6-12.4 us per step
+(median 6.7), the 960 s floor 6.8-8.1 (median 7.3); in each of three rounds a fleet flown between 1 s floors
+came out 0.10-0.27 higher than one flown between 960 s floors (1.44-1.58 against 1.17-1.44). `along/a (medians apart)`
+shows that bias in every run. Timed is only the stepping: imports, aircraft loading, trim, the loop's construction and
 the first compilation of the kernels are excluded (a warm-up flight of one tick builds them, a warm-up
 fleet of two flights for the fleet; the compiled code is cached on disk anyway). For the paper study the whole `run_study` call is timed, process-pool
 start-up included. Peak memory is the growth of the subprocess's peak resident set (`resource` ru_maxrss)
@@ -124,9 +132,12 @@ FLEET_N = 32
 FLEET_S = 30.0
 SINK_S = 20.0
 PAPER_RUNS = 5
-LOOP_CASES = ("a", "b1", "hold", "b2", "c", "fleet", "afleet")
-PAIRED = LOOP_CASES[1:]
+LOOP_CASES = ("a", "b1", "hold", "b2", "c", "along", "fleet", "afleet")
+FLOORS = ("a", "along")
+PAIRED = tuple(case for case in LOOP_CASES if case not in FLOORS)
 """The cases measured against the floor flown just before and just after them (`_paired_ratios`)."""
+FLOOR_OF = {"fleet": "along", "afleet": "along"}
+"""The floor each paired case is flown between (`a` unless named): one of about its own length."""
 OTHER_CASES = ("tick", "rerun", "mavlink", "paper1", "paperN")
 CAMPAIGN_CASES = ("camp1", "camp2", "dask2")
 BENCH_CASES = 64
@@ -151,6 +162,7 @@ mass_scale = {{ uniform = [0.95, 1.05] }}
 """
 LABELS = {
     "a": "bare JSBSim, trim controls held",
+    "along": f"a for the fleet's {FLEET_N * FLEET_S:g} flight-s (one instance)",
     "b1": "fly --gust, JSBSim, controller at default rate",
     "hold": "b1 flying the hold (the default manoeuvre)",
     "b2": "fly --gust, JSBSim, controller at FDM rate",
@@ -172,21 +184,21 @@ def _peak_rss_mb(who: int = resource.RUSAGE_SELF) -> float:
     return resource.getrusage(who).ru_maxrss / 1024.0  # Linux reports kB
 
 
-def _bare_jsbsim() -> dict:
+def _bare_jsbsim(sim_s: float = SIM_S) -> dict:
     from cosim import paper_data
     from cosim.config import DEFAULT_FDM_RATE_HZ
     from cosim.plants.fdm import JSBSimFDM
 
     fdm = JSBSimFDM("osprey", DEFAULT_FDM_RATE_HZ)
     fdm.trim(paper_data.V0_MPS, paper_data.ALTITUDE_M)
-    n_steps = int(round(SIM_S * DEFAULT_FDM_RATE_HZ))
+    n_steps = int(round(sim_s * DEFAULT_FDM_RATE_HZ))
     step = fdm.step
     rss0 = _peak_rss_mb()
     wall0 = time.perf_counter()
     for _ in range(n_steps):
         step()
     wall_s = time.perf_counter() - wall0
-    return {"wall_s": wall_s, "fdm_steps": n_steps, "sim_s": SIM_S, "rss_growth_mb": _peak_rss_mb() - rss0}
+    return {"wall_s": wall_s, "fdm_steps": n_steps, "sim_s": sim_s, "rss_growth_mb": _peak_rss_mb() - rss0}
 
 
 def _bare_fleet() -> dict:
@@ -322,6 +334,7 @@ def run_case(case: str) -> dict:
 
     runners = {
         "a": _bare_jsbsim,
+        "along": lambda: _bare_jsbsim(FLEET_N * FLEET_S),
         "b1": lambda: _flight("jsbsim", None),
         "hold": lambda: _flight("jsbsim", None, hold=True),
         "b2": lambda: _flight("jsbsim", DEFAULT_FDM_RATE_HZ),
@@ -395,7 +408,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--reps must be >= 1, --other-reps and --campaign-reps >= 0")
 
     samples: dict[str, list[dict]] = {case: [] for case in (*LOOP_CASES, *OTHER_CASES, *CAMPAIGN_CASES)}
-    loop_round = ("a", *(step for case in PAIRED for step in (case, "a")))  # the floor between every two cases
+    loop_round = _loop_round()
     rounds = [loop_round] * args.reps + [OTHER_CASES] * args.other_reps + [CAMPAIGN_CASES] * args.campaign_reps
     sequence: list[tuple[str, dict]] = []
     for i, cases in enumerate(rounds):
@@ -419,17 +432,30 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _loop_round() -> list[str]:
+    """One round of the loop cases, each between two of its floor (`FLOOR_OF`): a b1 a hold a b2 a c a along
+    fleet along afleet along."""
+    steps: list[str] = []
+    for case in PAIRED:
+        floor = FLOOR_OF.get(case, "a")
+        if not steps or steps[-1] != floor:
+            steps.append(floor)
+        steps += [case, floor]
+    return steps
+
+
 def _per_sim_s(sample: dict) -> float:
     return sample["wall_s"] / sample["sim_s"]
 
 
 def _paired_ratios(sequence: list[tuple[str, dict]]) -> dict:
     """Per case of `PAIRED`, the median over rounds of its wall time per simulated second against the mean of
-    the floor's flown just before and just after it (the headline ratios: the machine's speed drifts, and
-    these pairs share it best), and every round's figure."""
+    its floor's (`FLOOR_OF`) flown just before and just after it (the headline ratios: the machine's speed
+    drifts, and these pairs share it best), and every round's figure. The key says `/a` for either floor."""
     paired: dict[str, list[float]] = {}
     for i, (case, sample) in enumerate(sequence):
-        if case in PAIRED and 0 < i < len(sequence) - 1 and sequence[i - 1][0] == sequence[i + 1][0] == "a":
+        floor_case = FLOOR_OF.get(case, "a")
+        if case in PAIRED and 0 < i < len(sequence) - 1 and sequence[i - 1][0] == sequence[i + 1][0] == floor_case:
             floor = 0.5 * (_per_sim_s(sequence[i - 1][1]) + _per_sim_s(sequence[i + 1][1]))
             paired.setdefault(case, []).append(_per_sim_s(sample) / floor)
     out = {f"{case}/a": statistics.median(values) for case, values in paired.items()}
@@ -440,7 +466,7 @@ def _paired_ratios(sequence: list[tuple[str, dict]]) -> dict:
 def _ratios(results: dict) -> dict:
     a = results["a"]["wall_s_per_sim_s"]
     a_min = results["a"]["wall_s_min"] / results["a"]["sim_s"]
-    cases = [case for case in ("b1", "hold", "b2", "c", "fleet", "afleet") if case in results]
+    cases = [case for case in ("b1", "hold", "b2", "c", "along", "fleet", "afleet") if case in results]
     ratios = {f"{case}/a (medians apart)": results[case]["wall_s_per_sim_s"] / a for case in cases}
     ratios.update({f"{case}/a (fastest rounds)": results[case]["wall_s_min"] / results[case]["sim_s"] / a_min
                    for case in cases})
