@@ -37,8 +37,7 @@ _reason = ""
 def implementation() -> str:
     """'compiled' or 'reference' (module docstring); imports numba and builds the kernel on first use."""
     global _compiled, _reason
-    if os.environ.get(ENV_REFERENCE, "") not in ("", "0"):
-        _reason = f"{ENV_REFERENCE} is set"
+    if _reference_asked():
         return "reference"
     if _compiled is None and not _reason:
         try:
@@ -67,9 +66,14 @@ def compiled_or_none(fn):
 _others: dict = {}
 
 
+def _reference_asked() -> bool:
+    """The environment asks for the reference; read at every call, so that unsetting it brings the kernel back."""
+    return os.environ.get(ENV_REFERENCE, "") not in ("", "0")
+
+
 def unavailable_reason() -> str:
     """Why the reference runs instead of the kernel ('' when the kernel is in use)."""
-    return _reason
+    return f"{ENV_REFERENCE} is set" if _reference_asked() else _reason
 
 
 def disable(reason: str) -> None:

@@ -146,6 +146,18 @@ def test_environment_selects_the_reference(monkeypatch):
     assert _controller().implementation == "compiled"
 
 
+def test_the_environment_asked_before_the_first_build_does_not_stick(monkeypatch):
+    """Set before the kernel is first built, the variable selects the reference; unset, the kernel is built."""
+    monkeypatch.setattr(kernel, "_compiled", None)  # as in a fresh process; both restored after the test
+    monkeypatch.setattr(kernel, "_reason", "")
+    monkeypatch.setenv(kernel.ENV_REFERENCE, "1")
+    assert kernel.implementation() == "reference" and kernel.compiled_step() is None
+    assert kernel.unavailable_reason() == f"{kernel.ENV_REFERENCE} is set"
+    monkeypatch.delenv(kernel.ENV_REFERENCE)
+    assert kernel.implementation() == "compiled" and kernel.compiled_step() is not None
+    assert kernel.unavailable_reason() == ""
+
+
 def test_no_numba_means_the_reference():
     code = ("import sys; sys.modules['numba'] = None\n"
             "import numpy as np\n"

@@ -66,7 +66,6 @@ def test_the_compiled_ticks_between_updates_are_the_numpy_ticks_to_rounding(monk
     if kernel.implementation() != "compiled":
         pytest.skip(f"no compiled kernel here: {kernel.unavailable_reason()}")
     compiled = OuterLoop(REF, dt, 25.0, OuterGains(), excitation)
-    monkeypatch.setattr(kernel, "_reason", kernel.unavailable_reason())  # the switch notes why; restored after
     monkeypatch.setenv(kernel.ENV_REFERENCE, "1")
     reference = OuterLoop(REF, dt, 25.0, OuterGains(), excitation)
     rng = np.random.default_rng(11)
