@@ -44,5 +44,17 @@ class AirspeedFilter:
 
     def step(self, wind: float, airspeed_mps: float, ground_speed_mps: float) -> tuple[float, float]:
         """(V_hat now, w_hat at the next tick) from the pitot airspeed and the ground speed of this tick."""
-        estimate = ground_speed_mps + wind
-        return estimate, wind + self.gain * (airspeed_mps - ground_speed_mps - wind)
+        return filter_step(wind, airspeed_mps, ground_speed_mps, self.gain)
+
+
+def filter_step(wind: float, airspeed_mps: float, ground_speed_mps: float, gain: float) -> tuple[float, float]:
+    """`AirspeedFilter.step` with the filter's `gain` given, in floats alone, so that compiled ticks
+    (`cosim.blocks`) run the very same function."""
+    estimate = ground_speed_mps + wind
+    return estimate, wind + gain * (airspeed_mps - ground_speed_mps - wind)
+
+
+def ground_speed_mps(velocity_north_mps: float, velocity_east_mps: float, velocity_down_mps: float) -> float:
+    """|v_ground| (m/s), three-dimensional: the filter's inertial speed, from the NED velocity."""
+    return math.sqrt(velocity_north_mps * velocity_north_mps + velocity_east_mps * velocity_east_mps
+                     + velocity_down_mps * velocity_down_mps)

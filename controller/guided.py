@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from controller.airspeed_filter import AirspeedFilter
+from controller.airspeed_filter import AirspeedFilter, ground_speed_mps
 from controller.outer_loop import V, Guidance, Navigation, OuterLoop, OuterState, Task
 from controller.rise import RiseController, RiseGains
 
@@ -116,7 +116,5 @@ class FlightController:
 
 
 def _ground_speed(nav: Navigation) -> float:
-    """|v_ground| (m/s), three-dimensional; squares as products, the arithmetic of the fused ticks'
-    (`cosim.blocks`)."""
-    vn, ve, vd = nav.velocity_north_mps, nav.velocity_east_mps, nav.velocity_down_mps
-    return math.sqrt(vn * vn + ve * ve + vd * vd)
+    """|v_ground| (m/s) of the navigation solution (`ground_speed_mps`)."""
+    return ground_speed_mps(nav.velocity_north_mps, nav.velocity_east_mps, nav.velocity_down_mps)

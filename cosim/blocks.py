@@ -40,10 +40,9 @@ The reference input u_m(t_{k+1}) and its rate of each tick are evaluated before 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from controller.airspeed_filter import filter_step, ground_speed_mps
 from controller.guided import FlightController, FlightState
 from controller.outer_loop import V, OuterState
 from cosim.aircraft import ALPHA_LIMIT_RAD
@@ -367,9 +366,13 @@ def _jsbsim_tick(k, j, ws, fi, gains, rows, saturated_rows, draws):
     return suspect
 
 
+_filter_step, _ground_speed_mps = jit(filter_step), jit(ground_speed_mps)
+"""The airspeed filter's own arithmetic (`controller.airspeed_filter`), compiled for `_fed_airspeed`."""
+
+
 @jit
 def _fed_airspeed(data, y_meas, law_y, airspeed, consts):
-    """What the law is fed at the tick (`controller.guided.FlightController.step`, its arithmetic): `law_y`
+    """What the law is fed at the tick (`controller.guided.FlightController.step`, its functions): `law_y`
     (1, m) the measured outputs `y_meas`, and airspeed[1] the pitot's airspeed (y_meas[v] + the datum); with
     the filter on (`consts` = [on, gain, datum]) its estimate instead, from the ground speed of the tick's
     GPS velocity in `data` (`Tick.data`), and airspeed[0], the filter's wind, stepped."""
@@ -380,12 +383,7 @@ def _fed_airspeed(data, y_meas, law_y, airspeed, consts):
     if consts[0] == 0.0:
         airspeed[1] = pitot
         return
-    vn, ve, vd = data[_VELOCITY], data[_VELOCITY + 1], data[_VELOCITY + 2]
-    ground = math.sqrt(vn * vn + ve * ve + vd * vd)
-    wind = airspeed[0]
-    estimate = ground + wind
-    airspeed[0] = wind + consts[1] * (pitot - ground - wind)
+    ground = _ground_speed_mps(data[_VELOCITY], data[_VELOCITY + 1], data[_VELOCITY + 2])
+    estimate, airspeed[0] = _filter_step(airspeed[0], pitot, ground, consts[1])
     airspeed[1] = estimate
     law_y[0, V] = estimate - datum
-
-
