@@ -58,16 +58,18 @@ class Pool:
 def _worker_main(conn, announce: bool) -> None:
     """A local worker: run `(fn, args)` calls from `conn` until told to stop; Ctrl-C is the parent's business.
     The pool's first worker (`announce`) says on stderr when numba first compiles, the line `cosim fly`
-    prints (`cosim.compiled.first_compile_announced`): on a fresh install every worker compiles the same
-    kernels at once, and one line says so for all of them."""
+    prints (`cosim.compiled.first_compile_announced`), and starts the background compile of the other kinds of
+    flight (`cosim.precompile`): on a fresh install every worker compiles the same kernels at once, and one
+    line says so for all of them."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     conn.send("ready")
     if not announce:
         _serve(conn)
         return
+    from cosim import precompile
     from cosim.compiled import first_compile_announced  # numba, in the worker only
 
-    with first_compile_announced(lambda notice: print(notice, file=sys.stderr, flush=True)):
+    with first_compile_announced(precompile.announcer(lambda notice: print(notice, file=sys.stderr, flush=True))):
         _serve(conn)
 
 

@@ -196,6 +196,7 @@ def pacing(args, rerun_sink, mavlink_url) -> tuple[float, str]:
 
 def run(args) -> int:
     from cosim.analysis.metrics import format_summary, summarize
+    from cosim import precompile
     from cosim.compiled import first_compile_announced
     from cosim.sinks.mavlink_signing import load_key
     from cosim.sinks.mavlink_sink import MavlinkSink, parse_mavlink_url
@@ -220,7 +221,7 @@ def run(args) -> int:
         config = dataclasses.replace(config, speed=speed)
         if why:
             print(why, file=sys.stderr)
-        with first_compile_announced(lambda notice: print(notice, file=sys.stderr)):
+        with first_compile_announced(precompile.announcer(lambda notice: print(notice, file=sys.stderr))):
             result = _fly(config, observers)
         summary = summarize(result.recording, config, result.wall_s)
         if mavlink_sink is not None:

@@ -1,0 +1,107 @@
+"""The background compile: while the first flight after an install flies, the other kinds are compiled.
+
+On a fresh install (or after a change of the source) numba has no machine code cached: the first flight
+compiles the kernels it needs (`cosim.compiled.first_compile_announced` says so), and each other kind of
+flight would compile its own on its first run (fused ticks, the outer loop, the paper plant, a fleet: 5-14 s
+each). So at that first compile `start()` also starts `python -m cosim.precompile` in the background, at the
+lowest CPU priority: it flies a second or two of every kind of flight (`KINDS`), which makes numba compile
+and cache their kernels, and a later command of any kind loads them instead (`tests/test_precompile.py`
+flies one of each kind after it and counts no compile). The README's flight flies 30 s in real time on one
+core; the background compile takes the other for about a minute (see the README's cost section).
+
+One runs at a time per cache (a lock file in the temporary directory); a second exits at once. Its output is
+discarded. Ctrl-C in the terminal stops it along with the command that started it; once that command has
+ended it finishes alone. `COSIM_BACKGROUND_COMPILE=0` turns it off (the tests do, but the one of it).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import hashlib
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Callable, Iterator
+
+ENV = "COSIM_BACKGROUND_COMPILE"
+
+
+def announcer(write: Callable[[str], None]) -> Callable[[str], None]:
+    """What a command hands `cosim.compiled.first_compile_announced`: at the first compile, `write` the notice
+    and `start()` the background compile."""
+
+    def first_compile(notice: str) -> None:
+        write(notice)
+        start()
+
+    return first_compile
+
+
+def start() -> None:
+    """Start the background compile (module docstring), unless the environment sets `ENV` to 0."""
+    if os.environ.get(ENV, "") == "0":
+        return
+    subprocess.Popen([sys.executable, "-m", "cosim.precompile"], stdin=subprocess.DEVNULL,
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, close_fds=True)
+
+
+def fly_every_kind() -> None:
+    """Fly a second or two of every kind of flight, in this process: the kernels each compiles are cached.
+
+    The kinds: on JSBSim the hold, the paper's manoeuvre and the loiter, each in fused ticks and tick by tick
+    (an observer besides the recorder), with a gust to its end; the paper plant both ways; a fleet on each
+    plant, one flight traced."""
+    from cosim.config import FlightConfig
+    from cosim.environment.gust import CosineGust
+    from cosim.fleet import fly_fleet
+    from cosim.flight import fly
+    from cosim.recorder import Recorder
+
+    gust = CosineGust(start_s=0.2)  # 1.2 s long at 25 m/s: the flights meet its start, its ticks, its end
+    paper = {"manoeuvre": "paper", "anti_windup": False, "airspeed_filter_rps": 0.0}
+    flights = [FlightConfig(duration_s=1.6, gust=gust), FlightConfig(duration_s=1.6, gust=gust, **paper),
+               FlightConfig(duration_s=1.6, gust=gust, manoeuvre="loiter"),
+               FlightConfig(plant="paper", duration_s=1.6, gust=gust)]
+    for config in flights:
+        fly(config)
+        fly(config, [Recorder()])
+    for config in (flights[1], flights[3]):
+        fly_fleet([dataclasses.replace(config, seed=seed) for seed in (0, 1)], traces=[0])
+
+
+@contextlib.contextmanager
+def _only_one() -> Iterator[bool]:
+    """True while this process holds the lock of its numba cache (module docstring), False if another does."""
+    import fcntl
+
+    where = f"{os.environ.get('NUMBA_CACHE_DIR', '')}|{Path(__file__).resolve().parent}"
+    path = Path(tempfile.gettempdir()) / f"cosim-precompile-{hashlib.sha256(where.encode()).hexdigest()[:16]}.lock"
+    with open(path, "a") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            yield False
+            return
+        yield True
+
+
+def main() -> int:
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # a pool's worker, which started it, ignores Ctrl-C
+    os.nice(19)
+    with _only_one() as mine:
+        if not mine:
+            print("cosim.precompile: another background compile of this cache is running", file=sys.stderr)
+            return 0
+        try:
+            fly_every_kind()
+        except KeyboardInterrupt:
+            return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
