@@ -51,9 +51,12 @@ from cosim.recorder import Recorder, Recording
 SHARED = ("plant", "aircraft", "control_rate_hz", "fdm_rate_hz", "controller", "effective_anti_windup")
 """Settings every flight of a fleet must share: one plant model, one clock, one control law."""
 JSBSIM_GROUP = 16
-"""JSBSim flights per lockstep group. Measured on the reference machine (2 MB of L2 cache per core): a JSBSim
-step takes 4.0-4.2 us when up to 16 instances are stepped in turn, 5.8 us with 32 (their working sets no
-longer fit), so a fleet of 32 flies as two groups of 16, one after the other."""
+"""JSBSim flights per lockstep group. Measured on the reference machine (1 MiB of L2 cache per core, 25
+alternated rounds): a JSBSim step costs 5, 9 and 10 % more with 4, 8 and 16 instances stepped in turn than
+with one (6.66 us, 7.31 us with 16), and 2-4 % more again with 32. Smaller groups share a tick's fixed cost
+among fewer flights: with JSBSim's step a no-op the fleet's own work took 9.1, 5.0 and 3.1 us per
+flight-tick in groups of 1, 4 and 16 (best of three). So a fleet of 32 flies as two groups of 16, one after
+the other."""
 
 
 @dataclass(frozen=True)
