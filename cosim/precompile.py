@@ -42,8 +42,9 @@ def announcer(write: Callable[[str], None]) -> Callable[[str], None]:
 
 
 def start() -> None:
-    """Start the background compile (module docstring), unless the environment sets `ENV` to 0."""
-    if os.environ.get(ENV, "") == "0":
+    """Start the background compile (module docstring), unless the environment sets `ENV` to 0; on POSIX
+    systems only (its lock and its priority are POSIX calls)."""
+    if os.environ.get(ENV, "") == "0" or os.name != "posix":
         return
     subprocess.Popen([sys.executable, "-m", "cosim.precompile"], stdin=subprocess.DEVNULL,
                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, close_fds=True)
