@@ -195,8 +195,8 @@ def pacing(args, rerun_sink, mavlink_url) -> tuple[float, str]:
 
 
 def run(args) -> int:
-    from cosim.analysis.metrics import format_summary, summarize
     from cosim import precompile
+    from cosim.analysis.metrics import format_summary, summarize
     from cosim.compiled import first_compile_announced
     from cosim.sinks.mavlink_signing import load_key
     from cosim.sinks.mavlink_sink import MavlinkSink, parse_mavlink_url
