@@ -243,3 +243,25 @@ def test_lines_written_to_stderr_during_the_bar_come_out_whole_above_it(tmp_path
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=60)
     pieces = re.split(rb"[\r\n]", proc.stderr)
     assert b"WARN from the rust core" in pieces, proc.stderr
+
+
+def test_a_child_started_inside_the_bar_neither_holds_up_its_close_nor_loses_its_later_lines(tmp_path):
+    # the child inherits descriptor 2, the pipe, and keeps it until told that the bar has closed; a bar that
+    # waited for the pipe's end would wait out its timeout (raised to 60 s here, beyond the run's limit)
+    go = tmp_path / "bar closed"
+    child = ("import os, sys, time\n"
+             f"while not os.path.exists({str(go)!r}): time.sleep(0.01)\n"
+             "print('the child, after the bar', file=sys.stderr)\n")
+    code = ("import os, subprocess, sys\nfrom cosim.commands import progress\n"
+            "progress.PUMP_JOIN_TIMEOUT_S = 60.0\n"
+            "with progress.progress_bar(10, 'run', 'paper') as bar:\n"
+            f"    child = subprocess.Popen([sys.executable, '-c', {child!r}])\n"
+            "    bar.update(1)\n    print('inside the bar', file=sys.stderr)\n"
+            f"open({str(go)!r}, 'w').close()\n"
+            "child.wait()\nprint('the parent, at the end', file=sys.stderr, flush=True)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=30)
+    pieces = [p for p in re.split(rb"[\r\n]", proc.stderr) if p.strip()]
+    assert proc.returncode == 0, proc.stderr
+    assert b"inside the bar" in pieces, proc.stderr
+    assert pieces.index(b"the child, after the bar") < pieces.index(b"the parent, at the end"), proc.stderr
+    assert b"\x00" not in proc.stderr  # the bar's own end-of-bar line is never shown
