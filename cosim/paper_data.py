@@ -9,7 +9,6 @@ paper's units, which this project takes to be degrees for the surfaces and newto
 """
 
 import numpy as np
-from scipy.linalg import block_diag
 
 V0_MPS = 25.0
 ALTITUDE_M = 60.0
@@ -41,7 +40,8 @@ GUST_U_DS_MPS = 10.12
 GUST_H_M = 15.24
 
 
-A = block_diag(A_LON, A_LAT)
+A = np.zeros((8, 8))
+A[:4, :4], A[4:, 4:] = A_LON, A_LAT  # block-diagonal: the two modes do not couple
 C = np.zeros((4, 8))
 C[0, 2] = C[1, 0] = C[2, 5] = C[3, 6] = 1.0
 """The output matrix of Eq. (40): y = C x = [q, v, p, r]. The reference model uses the same C (Eq. 2)."""
