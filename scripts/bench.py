@@ -22,8 +22,9 @@ Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim
 - `rerun`, `mavlink`  `tick` with one sink instead (rerun saving to a file in a temporary directory;
            MAVLink to udpout:127.0.0.1:14550, nobody listening): what a sink costs is reported on its own,
            as microseconds per tick above `tick`;
-- `paper1`, `paperN`  `cosim paper --runs 5` (`cosim.studies.paper_tables.run_study`: seven table rows, one
-           fleet each, 35 flights of 30 s) on 1 worker and on `os.cpu_count()` workers, the whole call timed.
+- `paper1`, `paperN`  the command `cosim paper --runs 5` (seven table rows, one fleet each, 35 flights of 30 s)
+           on 1 worker (`--workers 1`) and on `os.cpu_count()` workers, timed whole as a user meets it, from
+           the start of its process to its end: imports, the pool's start-up, the tables, the exit.
 - `camp1`, `camp2`, `dask2`  `cosim campaign` on `BENCH_CAMPAIGN` (`BENCH_CASES` JSBSim cases of 10 s with
            gusts, turbulence and mass dispersions, the paper's manoeuvre, 8 per chunk, so each chunk a fleet) on the local pool with 1 and 2 workers and on a
            Dask LocalCluster of 2 workers, interleaved for `--campaign-reps` rounds (default 3). Timed is the
@@ -44,8 +45,7 @@ short floors is the quiet machine's speed. Measured alternately, five rounds: `a
 came out 0.10-0.27 higher than one flown between 960 s floors (1.44-1.58 against 1.17-1.44). `along/a (medians apart)`
 shows that bias in every run. Timed is only the stepping: imports, aircraft loading, trim, the loop's construction and
 the first compilation of the kernels are excluded (a warm-up flight of one tick builds them, a warm-up
-fleet of two flights for the fleet; the compiled code is cached on disk anyway). For the paper study the whole `run_study` call is timed, process-pool
-start-up included. Peak memory is the growth of the subprocess's peak resident set (`resource` ru_maxrss)
+fleet of two flights for the fleet; the compiled code is cached on disk anyway). For the paper study the whole command is timed (above). Peak memory is the growth of the subprocess's peak resident set (`resource` ru_maxrss)
 over the timed part; for the fleet its whole peak RSS is reported too. Ratios compare wall time per simulated
 second (per simulated flight-second for the fleet), so they stay fair when a flight stops early (the 60 s
 `b1` flight departs at about 50 s; the table says so, and the figures then cover the seconds flown). The
@@ -294,17 +294,20 @@ def _fleet() -> dict:
 
 def _paper_study(workers: int) -> dict:
     from cosim.config import DEFAULT_CONTROL_RATE_HZ, DEFAULT_FDM_RATE_HZ
-    from cosim.studies.paper_tables import run_study, study_campaign
+    from cosim.studies.paper_tables import study_campaign
 
-    campaign = study_campaign(PAPER_RUNS, 0, DEFAULT_CONTROL_RATE_HZ, DEFAULT_FDM_RATE_HZ)
-    rss0 = _peak_rss_mb()
-    wall0 = time.perf_counter()
-    study = run_study(campaign, workers=workers)
-    wall_s = time.perf_counter() - wall0
+    campaign = study_campaign(PAPER_RUNS, 0, DEFAULT_CONTROL_RATE_HZ, DEFAULT_FDM_RATE_HZ)  # the command's default
+    with tempfile.TemporaryDirectory() as out:
+        tables = Path(out) / "tables.json"
+        command = [sys.executable, "-m", "cosim.cli", "paper", "--runs", str(PAPER_RUNS), "--workers", str(workers),
+                   "--json", str(tables)]
+        wall0 = time.perf_counter()
+        subprocess.run(command, check=True, capture_output=True)
+        wall_s = time.perf_counter() - wall0
+        study = json.loads(tables.read_text())
     n_runs = campaign.n_flights
     return {"wall_s": wall_s, "runs": n_runs, "workers": workers, "sim_s": n_runs * campaign.duration_s,
-            "failed_runs": len(study["failed_runs"]), "rss_growth_mb": _peak_rss_mb() - rss0,
-            "worker_peak_rss_mb": _peak_rss_mb(resource.RUSAGE_CHILDREN)}
+            "failed_runs": len(study["failed_runs"]), "rss_growth_mb": _peak_rss_mb(resource.RUSAGE_CHILDREN)}
 
 
 def _campaign(kind: str, workers: int) -> dict:
@@ -372,9 +375,8 @@ def _summarise(samples: list[dict]) -> dict:
     for key in ("status", "message", "flights", "runs", "workers", "failed_runs", "completed"):
         if key in first:
             out[key] = first[key]
-    for key in ("peak_rss_mb", "worker_peak_rss_mb"):
-        if key in first:
-            out[key] = max(s[key] for s in samples)
+    if "peak_rss_mb" in first:
+        out["peak_rss_mb"] = max(s["peak_rss_mb"] for s in samples)
     if "startup_s" in first:
         out["cases_per_min"] = 60.0 * first["flights"] / wall
         out["startup_s_median"] = statistics.median(s["startup_s"] for s in samples)
@@ -490,7 +492,8 @@ def format_table(report: dict) -> str:
         lines.append(f"{case:<8}{r['label']:<58}{r['reps']:>5}{r['wall_s_median']:>9.3f}"
                      f"{r['realtime_factor']:>8.1f}{tick}{r['peak_rss_growth_mb']:>9.1f}")
     lines.append("(us/tick: for a per JSBSim step, for fleet and afleet per flight-tick; x RT: simulated s per wall s, "
-                 "flight-s for the fleet and the paper study; RSS+: peak-RSS growth during the timed part)")
+                 "flight-s for the fleet and the paper study; RSS+: peak-RSS growth during the timed part, for the paper "
+                 "study the largest peak RSS of its processes)")
     for case, r in report["cases"].items():
         if r.get("status", "completed") != "completed":
             lines.append(f"note: {case}: {r['message']}; its figures cover the {r['sim_s']:.3f} s flown")
