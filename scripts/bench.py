@@ -245,7 +245,8 @@ def _flight(plant: str, control_rate_hz: float | None, sim_s: float = SIM_S, sin
     if sink == "idle":
         observers.append(_Idle())
     elif sink == "rerun":
-        from cosim.sinks.rerun_sink import RerunSink, parse_rerun_target
+        from cosim.sinks.rerun_sink import RerunSink
+        from cosim.sinks.rerun_target import parse_rerun_target
 
         observers.append(RerunSink(parse_rerun_target(f"save={Path(scratch.name) / 'bench.rrd'}")))
     elif sink == "mavlink":

@@ -145,6 +145,17 @@ def test_config_metrics_and_paper_plant_load_no_jsbsim():
     assert loaded_modules(imports, ("jsbsim", "cosim.plants.fdm")) == []
 
 
+def test_a_flight_with_rerun_off_and_no_plots_loads_neither_rerun_nor_matplotlib_and_the_parser_no_scipy(tmp_path):
+    # each costs a command 0.3-0.6 s of start-up; the flight and its summary need neither (numba itself loads
+    # scipy.linalg, for BLAS, when it starts), the parser none of the three
+    code = ("import sys\nfrom cosim.cli import main\n"
+            "code = main(['fly', '--duration', '0.05', '--speed', '0', '--rerun', 'off', '--mavlink', 'off'])\n"
+            "print(code, sorted(m for m in ('rerun', 'matplotlib') if m in sys.modules))\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert proc.stdout.strip().splitlines()[-1] == "0 []", proc.stdout + proc.stderr
+    assert loaded_modules("cosim.cli; cosim.cli.build_parser()", ("rerun", "matplotlib", "scipy.linalg")) == []
+
+
 @pytest.mark.parametrize("argv, flag", [
     (["fly", "--duration", "0"], "--duration "),
     (["fly", "--fdm-rate-hz", "1500"], "--fdm-rate-hz "),

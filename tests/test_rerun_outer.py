@@ -12,7 +12,8 @@ from cosim.config import FlightConfig
 from cosim.flight import fly
 from cosim.observer import GUIDANCE_SLOTS
 from cosim.sinks import rerun_blueprint as layout
-from cosim.sinks.rerun_sink import RerunSink, RerunTarget
+from cosim.sinks.rerun_sink import RerunSink
+from cosim.sinks.rerun_target import RerunTarget
 from test_rerun_sink import logged_pairs
 
 G = GUIDANCE_SLOTS

@@ -24,17 +24,9 @@ from cosim.observer import GainChange, Outcome, RunInfo, Tick
 from cosim.sinks import rerun_blueprint as layout
 from cosim.sinks import rerun_sink
 from cosim.sinks.rerun_blueprint import EVENTS_PATH, OUTPUT_PATHS, TIMELINE
-from cosim.sinks.rerun_sink import (
-    BATCH_CHUNK_TICKS,
-    DEFAULT_URL,
-    SENDS_PER_CHUNK,
-    RerunSink,
-    RerunTarget,
-    default_rerun_target,
-    parse_rerun_target,
-    quaternions_xyzw,
-    step_history,
-)
+from cosim.sinks import rerun_target
+from cosim.sinks.rerun_sink import BATCH_CHUNK_TICKS, SENDS_PER_CHUNK, RerunSink, quaternions_xyzw, step_history
+from cosim.sinks.rerun_target import DEFAULT_URL, RerunTarget, default_rerun_target, parse_rerun_target
 
 DT_S = 0.01
 
@@ -254,11 +246,11 @@ def test_parse_rerun_target_rejects_bad_text_in_one_line(text):
 
 
 def test_default_target_spawns_only_with_display_and_viewer(monkeypatch):
-    monkeypatch.setattr(rerun_sink, "find_viewer", lambda: Path("rerun"))
+    monkeypatch.setattr(rerun_target, "find_viewer", lambda: Path("rerun"))
     assert default_rerun_target({"DISPLAY": ":0"}).kind == "spawn"
     assert default_rerun_target({"WAYLAND_DISPLAY": "wayland-0"}).kind == "spawn"
     assert default_rerun_target({}) == RerunTarget("save", path=Path("flight.rrd"))
-    monkeypatch.setattr(rerun_sink, "find_viewer", lambda: None)
+    monkeypatch.setattr(rerun_target, "find_viewer", lambda: None)
     assert default_rerun_target({"DISPLAY": ":0"}) == RerunTarget("save", path=Path("flight.rrd"))
 
 
@@ -300,7 +292,7 @@ def test_a_viewer_that_exits_at_start_is_reported_with_its_reason(tmp_path, caps
     fake.chmod(0o755)
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("DISPLAY", ":99")
-    monkeypatch.setattr(rerun_sink, "find_viewer", lambda: fake)
+    monkeypatch.setattr(rerun_target, "find_viewer", lambda: fake)
     monkeypatch.setattr(rerun_sink, "_url_reachable", lambda url: False)
     sink = RerunSink(parse_rerun_target("spawn"))
     sink.open()

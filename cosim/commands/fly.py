@@ -155,14 +155,14 @@ def _case_config(args) -> cfg.FlightConfig:
 
 
 def rerun_target_of(args):
-    from cosim.sinks.rerun_sink import default_rerun_target, parse_rerun_target
+    from cosim.sinks.rerun_target import default_rerun_target, parse_rerun_target
 
     return parse_rerun_target(args.rerun) if args.rerun else default_rerun_target(os.environ)
 
 
 def check_outputs(args, target) -> None:
     """Every output path and port, before anything runs (`UsageError` naming the flag)."""
-    from cosim.sinks.rerun_sink import check_serve_ports
+    from cosim.sinks.rerun_target import check_serve_ports
 
     if args.json is not None:
         check_file(args.json, "--json")
@@ -200,7 +200,6 @@ def run(args) -> int:
     from cosim.compiled import first_compile_announced
     from cosim.sinks.mavlink_signing import load_key
     from cosim.sinks.mavlink_sink import MavlinkSink, parse_mavlink_url
-    from cosim.sinks.rerun_sink import RerunSink
 
     config = config_from_args(args)
     target = rerun_target_of(args)
@@ -209,7 +208,11 @@ def run(args) -> int:
         raise UsageError("--mavlink-key needs a --mavlink link")
     key = None if args.mavlink_key is None else load_key(args.mavlink_key)
     check_outputs(args, target)
-    rerun_sink = None if target.kind == "off" else RerunSink(target)
+    rerun_sink = None
+    if target.kind != "off":
+        from cosim.sinks.rerun_sink import RerunSink  # rerun itself, 0.6 s: only when it is used
+
+        rerun_sink = RerunSink(target)
     try:
         if rerun_sink is not None:
             rerun_sink.open()
@@ -275,7 +278,6 @@ def _fly(config: cfg.FlightConfig, observers):
 
 def _write_outputs(args, config, result, summary, rerun_sink, text) -> Outputs:
     """Log the summary to the recording, write the JSON and the plots, each on its own."""
-    from cosim.analysis.plots import run_title, write_plots
     from cosim.jsonio import write_json
 
     outputs = Outputs()
@@ -288,6 +290,8 @@ def _write_outputs(args, config, result, summary, rerun_sink, text) -> Outputs:
     if args.json is not None:
         outputs.write("JSON summary", "--json", args.json, lambda: write_json(args.json, summary))
     if args.plots is not None:
+        from cosim.analysis.plots import run_title, write_plots  # matplotlib, 0.5 s: only when asked
+
         files = write_plots(result.recording, args.plots, title=run_title(config),
                             steady_window_s=tuple(summary["steady_window_s"]))
         if files.written:

@@ -33,7 +33,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import block_diag, expm
 
 from cosim import paper_data
 from cosim.compiled import jit
@@ -50,6 +49,8 @@ _TELEMETRY_COLUMNS = np.array([TICK_SLICES[name].start - PLANT_FIELDS.start for 
 def etdrk4_matrices(A: np.ndarray, h: float) -> np.ndarray:
     """(7, n, n): E, E2, Q, G = h phi1(Ah) = F1 + 4 F2 + F3, F1, F2, F3 of the module docstring for
     `x_dot = A x + N`, step h."""
+    from scipy.linalg import expm  # here: a JSBSim flight, which imports this module too, never loads scipy
+
     n = A.shape[0]
 
     def phis(z: np.ndarray) -> list[np.ndarray]:
@@ -77,7 +78,8 @@ class PaperFleet:
     def __init__(self, B_lon: np.ndarray, dt_s: float, home_deg: tuple[float, float], x0: np.ndarray,
                  trim_alpha_rad: float = 0.0, trim_theta_rad: float = 0.0):
         self.dt_s = dt_s
-        self.B = block_diag(np.asarray(B_lon, dtype=float), paper_data.B_LAT)
+        self.B = np.zeros((8, 4))  # block-diagonal: B_lon drives the longitudinal states, B_LAT the lateral
+        self.B[:4, :2], self.B[4:, 2:] = B_lon, paper_data.B_LAT
         self.x = np.array(x0, dtype=float).reshape(-1, 8)
         n = self.x.shape[0]
         self.u_min = np.full(4, -np.inf)

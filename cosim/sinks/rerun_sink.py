@@ -1,6 +1,6 @@
 """The rerun observer of the co-sim loop: live plots and a 3D pose for a viewer, or a `.rrd` file.
 
-`--rerun` takes `spawn`, `connect[=URL]`, `serve[=PORT]`, `save=PATH` or `off` (`parse_rerun_target`);
+`--rerun` takes `spawn`, `connect[=URL]`, `serve[=PORT]`, `save=PATH` or `off` (`cosim.sinks.rerun_target`);
 without it, `default_rerun_target` spawns a viewer when a display and a viewer binary exist, else saves
 `flight.rrd`. Every server binds 127.0.0.1:
 - `spawn` starts the native viewer (`rerun --bind 127.0.0.1 --port 9876`) unless one already listens
@@ -43,25 +43,20 @@ import sys
 import tempfile
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 from urllib.parse import quote, urlsplit
 
 import numpy as np
 import rerun as rr
 
-from cosim.errors import SimulationError, UsageError
+from cosim.errors import SimulationError
 from cosim.geodesy import continuous_heading_deg
 from controller.outer_loop import Guidance
 from cosim.observer import GUIDANCE_SLOTS, TICK_SLICES, GainChange, Outcome, RunInfo, Tick
 from cosim.sinks import rerun_blueprint as layout
+from cosim.sinks import rerun_target
+from cosim.sinks.rerun_target import DEFAULT_SAVE_PATH, DEFAULT_URL, LOOPBACK, RerunTarget, port_of
 
-LOOPBACK = "127.0.0.1"
-DEFAULT_URL = f"rerun+http://{LOOPBACK}:9876/proxy"
-DEFAULT_SAVE_PATH = Path("flight.rrd")
-DEFAULT_WEB_PORT = 9090
-RERUN_HELP = f"spawn | connect[=URL] (default {DEFAULT_URL}) | serve[=PORT] (default {DEFAULT_WEB_PORT}) | save=PATH | off"
 LIVE_CHUNK_S = 0.25
 """Sim time buffered between two sends in a real-time run [s]."""
 BATCH_CHUNK_TICKS = 512
@@ -90,78 +85,6 @@ _OUTER_ACTUALS = [TICK_SLICES[name].start for name in ("roll_rad", "pitch_rad", 
 _OUTCOME_LEVELS = {"completed": rr.TextLogLevel.INFO, "diverged": rr.TextLogLevel.ERROR}
 
 
-@dataclass(frozen=True)
-class RerunTarget:
-    """Where the recording goes: `kind` is 'spawn', 'connect' (to `url`), 'serve' (web viewer on `port`),
-    'save' (to `path`) or 'off'."""
-
-    kind: Literal["spawn", "connect", "serve", "save", "off"]
-    url: str = DEFAULT_URL
-    path: Path = DEFAULT_SAVE_PATH
-    port: int = DEFAULT_WEB_PORT
-
-    @property
-    def grpc_port(self) -> int:
-        """`serve`: the port of the data server the web page reads from, `port + 1`."""
-        return self.port + 1
-
-
-def parse_rerun_target(text: str) -> RerunTarget:
-    """Parse the `--rerun` option: `spawn`, `connect`, `connect=URL`, `serve`, `serve=PORT`, `save=PATH`, `off`."""
-    kind, sep, value = text.strip().partition("=")
-    if kind in ("spawn", "off", "serve", "connect") and not sep:
-        return RerunTarget(kind)
-    if kind == "connect":
-        parts = urlsplit(value)
-        if parts.scheme in ("rerun", "rerun+http", "rerun+https") and parts.hostname and _port_of(value) is not None:
-            return RerunTarget("connect", url=value)
-    if kind == "serve" and value.isdigit() and 1 <= int(value) <= 65534:
-        return RerunTarget("serve", port=int(value))
-    if kind == "save" and value:
-        return RerunTarget("save", path=Path(value))
-    raise UsageError(f"--rerun must be one of: {RERUN_HELP}, where URL is rerun+http://HOST:PORT/proxy and PORT "
-                     f"1-65534; got {text!r}")
-
-
-def check_serve_ports(target: RerunTarget) -> None:
-    """A `UsageError` unless the web and data ports of a `serve` target are free on 127.0.0.1."""
-    for port in (target.port, target.grpc_port):
-        with socket.socket() as probe:
-            try:
-                probe.bind((LOOPBACK, port))
-            except OSError as exc:
-                raise UsageError(f"--rerun serve={target.port} needs ports {target.port} and {target.grpc_port} "
-                                 f"on {LOOPBACK}; {port}: {exc.strerror}") from None
-
-
-def default_rerun_target(environ: Mapping[str, str]) -> RerunTarget:
-    """Spawn a viewer when `environ` names a display and a viewer binary exists, else save `flight.rrd`."""
-    if has_display(environ) and find_viewer() is not None:
-        return RerunTarget("spawn")
-    return RerunTarget("save")
-
-
-def has_display(environ: Mapping[str, str]) -> bool:
-    """True when `environ` names an X11 or Wayland display a viewer window can open on."""
-    return bool(environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY"))
-
-
-def find_viewer() -> Path | None:
-    """The `rerun` viewer binary: on PATH, or next to this Python interpreter (an unactivated venv)."""
-    on_path = shutil.which("rerun")
-    if on_path:
-        return Path(on_path)
-    beside = Path(sys.executable).parent / "rerun"
-    return beside if beside.is_file() else None
-
-
-def _port_of(url: str) -> int | None:
-    try:
-        return urlsplit(url).port or 9876
-    except ValueError:
-        return None
-
-
 def _reachable(host: str, port: int, timeout_s: float = CONNECT_TIMEOUT_S) -> bool:
     """True when a TCP connection to `host:port` opens within `timeout_s`."""
     try:
@@ -172,7 +95,7 @@ def _reachable(host: str, port: int, timeout_s: float = CONNECT_TIMEOUT_S) -> bo
 
 
 def _url_reachable(url: str) -> bool:
-    return _reachable(urlsplit(url).hostname, _port_of(url))
+    return _reachable(urlsplit(url).hostname, port_of(url))
 
 
 def _warn(message: str) -> None:
@@ -316,13 +239,13 @@ class RerunSink:
             return ""
         if self.target.kind == "connect":
             return f"no rerun viewer reachable at {url}"
-        viewer = find_viewer()
+        viewer = rerun_target.find_viewer()
         if viewer is None:
             return "no rerun viewer binary found"
-        if not has_display(os.environ):
+        if not rerun_target.has_display(os.environ):
             return "no display for the rerun viewer"
-        return _start_and_wait([str(viewer), "--bind", LOOPBACK, "--port", str(_port_of(url)), "--expect-data-soon"],
-                               _port_of(url))[1]
+        return _start_and_wait([str(viewer), "--bind", LOOPBACK, "--port", str(port_of(url)), "--expect-data-soon"],
+                               port_of(url))[1]
 
     def _connect(self, rec: rr.RecordingStream, blueprint) -> None:
         """Stream to the viewer, and tee to a temporary file in case it goes away."""
@@ -356,7 +279,7 @@ class RerunSink:
         _warn(f"{problem}; recording to {path} instead (--rerun save=PATH names the file)")
 
     def _serve(self, rec: rr.RecordingStream, blueprint) -> None:
-        viewer = find_viewer()
+        viewer = rerun_target.find_viewer()
         if viewer is None:
             raise SimulationError("--rerun serve needs the rerun binary (it serves the web viewer); none was found")
         server = rr.GrpcServerSink(bind_ip=LOOPBACK, port=self.target.grpc_port)
