@@ -283,7 +283,7 @@ def _measured(k, rise, data, y_meas, power_sum, inv_snr, draws, at):
     the tick's); `rise` the RISE state array at tick k; `at`: the starts of `_TICK_FIELDS` and `_RISE_SLOTS`."""
     m = y_meas.shape[1]
     y_at, y_ref_at, e_at, y_m_at = at[6], at[7], at[8], at[11]
-    y_m = rise[0:1, y_m_at:y_m_at + m]
+    y_m = rise[0, y_m_at:y_m_at + m].reshape((1, m))  # C-contiguous, as the loop's own calls: compiled once
     noise = awgn_rows(k, y_m, power_sum, inv_snr, draws)
     _measure(data[y_at:y_at + m], y_m[0], noise[0], data[y_ref_at:y_ref_at + m], y_meas[0], data[e_at:e_at + m])
 
