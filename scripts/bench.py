@@ -79,7 +79,9 @@ shares are what compares:
 
 Rerun at the end of the latest round, on a slow moment (JSBSim's two steps 25.0 us): steps 61 %, readings 3.3 us
 (8 %), the fused call 7.4 us (18 %: it now feeds the airspeed filter too, a copy when it is off), writes 0.6 us
-(2 %), glue 4.5 us (11 %), total 40.8 us: the same shares as "now".
+(2 %), glue 4.5 us (11 %), total 40.8 us: the same shares as "now". Rerun once more after the RISE kernel's
+starts were declared non-negative (`controller/kernel.py`: 21 % quicker adaptive), JSBSim's two steps 15.9 us:
+the fused call 4.7 us (18 %), readings 2.1 us (8 %), writes 0.5 us (2 %), glue 3.2 us (12 %), total 26.3 us.
 
 (Round 2's glue held the new RISE and flight states built every tick, 2 us, and the stepping around JSBSim's
 calls; now those are built once per block of up to 256 ticks. The reference input of a block is computed
