@@ -54,7 +54,7 @@ from cosim.geodesy import continuous_heading_deg
 from controller.outer_loop import Guidance
 from cosim.observer import GUIDANCE_SLOTS, TICK_SLICES, GainChange, Outcome, RunInfo, Tick
 from cosim.sinks import rerun_blueprint as layout
-from cosim.sinks import rerun_target
+from cosim.sinks import rerun_target  # its find_viewer and has_display, looked up at each call
 from cosim.sinks.rerun_target import DEFAULT_SAVE_PATH, DEFAULT_URL, LOOPBACK, RerunTarget, port_of
 
 LIVE_CHUNK_S = 0.25
