@@ -34,7 +34,7 @@ def jit_part(fn: Callable) -> Callable:
 
 
 FIRST_COMPILE_NOTICE = ("compiling the numeric kernels for this machine, once: the first flight after an install "
-                        "takes about 10 s longer, and the other kinds of flight compile in the background meanwhile "
+                        "takes 10-15 s longer, and the other kinds of flight compile in the background meanwhile "
                         "(cosim.precompile); later flights load them from the cache")
 
 
