@@ -66,7 +66,7 @@ def progress_bar(total: int, unit: str, desc: str, unit_scale: bool = True, lazy
     os.dup2(write_fd, 2)
     bar = _Bar(real, lazy, total=total, unit=unit, unit_scale=unit_scale, desc=desc)
     end_read, lock = threading.Event(), threading.Lock()
-    above = [True]  # lines go above the bar until it closes, then straight to stderr
+    above = True  # lines go above the bar until it closes, then straight to stderr
 
     def pump() -> None:
         with os.fdopen(read_fd, "r", errors="replace") as pipe:
@@ -74,7 +74,7 @@ def progress_bar(total: int, unit: str, desc: str, unit_scale: bool = True, lazy
                 text, end, _ = line.partition(_CLOSED)
                 with lock:
                     if not end or text:
-                        if above[0]:
+                        if above:
                             bar.write(text.rstrip("\n"))
                         else:
                             sys.stderr.write(text)
@@ -93,7 +93,7 @@ def progress_bar(total: int, unit: str, desc: str, unit_scale: bool = True, lazy
         os.close(write_fd)
         end_read.wait(PUMP_JOIN_TIMEOUT_S)
         with lock:
-            above[0] = False
+            above = False
             bar.close()
             real.close()
             os.close(real_fd)
