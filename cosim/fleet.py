@@ -28,6 +28,7 @@ kept only for the flights named in `traces`.
 
 from __future__ import annotations
 
+import math
 import struct
 import time
 from dataclasses import dataclass
@@ -37,9 +38,9 @@ import numpy as np
 
 from cosim.aircraft import load_linear_model, start_point
 from cosim.analysis.metrics import FleetMetrics
-from cosim.bridge import divergence_reason, steps_in_wind
+from cosim.bridge import divergence_reason
 from cosim.config import FlightConfig
-from cosim.environment.gust_tracker import GustTracker, vertical_winds_rows
+from cosim.environment.gust_tracker import GustTracker, speeds_rows, vertical_winds_rows
 from cosim.environment.noise import SensorNoise
 from cosim.errors import SettingError, SimulationError
 from cosim.fleet_law import CompiledLaw, ReferenceLaw
@@ -249,12 +250,19 @@ class _JSBSimFleet:
         self.u_max = np.array([p.u_max for p in self.plants])
         self._trim_u_si = np.array([p.trim.u_si for p in self.plants])
         self._trim_y = np.array([[0.0, p.trim.airspeed_mps, 0.0, 0.0] for p in self.plants])
-        self._wind_sent = [None] * n
         fdms = [p.fdm for p in self.plants]
-        self._flight = [(f, *f.command_writers, f.raw_step, *f.flight_state_readers) for f in fdms]
-        self._gusts = gusts
+        self._flight = [(f.set_wind_mps, *f.command_writers, f.raw_step, *f.flight_state_readers) for f in fdms]
         self._gust_from = [g.first_tick(self.ratio) for g in gusts]
         """Per flight the first tick whose steps may meet its gust (-1: none, or passed)."""
+        self._gusts = gusts
+        self._gust_units = [g.unit_ned.tolist() for g in gusts]
+        self._gust_constants = np.array([g.constants() for g in gusts])
+        self._gust_state = np.zeros((n, 2))
+        for g, row in zip(gusts, self._gust_state):
+            g.adopt_state(row)
+        self._speeds = np.zeros((n, self.ratio))  # the gusts' speeds over the tick's steps (`speeds_rows`)
+        self._wind_sent = [None] * n  # per flight the gust speed (m/s) sent last
+        self._next_gust_tick = _first_tick(self._gust_from)
         self._raw = np.zeros((n, 6))  # the raw flight state, six per flight (`JSBSimFDM.flight_state_readers`)
         self._pack = struct.Struct("6d").pack_into
         for i, f in enumerate(fdms):
@@ -276,31 +284,46 @@ class _JSBSimFleet:
 
     def fly(self, k: int, u_applied: np.ndarray, flying: np.ndarray, still: list[int], gust_mps: np.ndarray) -> None:
         """Apply the inputs, take the tick's JSBSim steps and read the new state, flight by flight (those
-        `still` flying); `gust_mps` gets the gusts' magnitudes after them."""
+        `still` flying); `gust_mps` gets the gusts' magnitudes after them. The single-flight loop's steps: the
+        first tick sends the calm, then a flight's gust wind (its direction times `speeds_rows`'s speed) is
+        sent before a step only when it changes, until the gust has passed."""
         self._commands_norm_rows(u_applied, self._trim_u_si, self._commands)
         commands = self._commands.tolist()
         ratio, raw, sent, steps, gust_from, pack = (self.ratio, self._raw, self._wind_sent, self._steps,
                                                     self._gust_from, self._pack)
+        speeds = None
+        if k == 0 or k >= self._next_gust_tick:
+            speeds_rows(k, ratio, self.dt_s, flying, self.airspeed_mps, self._gust_constants, self._gust_state,
+                        self._speeds, gust_mps)
+            speeds = self._speeds.tolist()
+        passed = False
         for i in still:
-            fdm, w0, w1, w2, w3, run, r0, r1, r2, r3, r4, r5 = self._flight[i]
+            set_wind, w0, w1, w2, w3, run, r0, r1, r2, r3, r4, r5 = self._flight[i]
             c0, c1, c2, c3 = commands[i]
             w0(c0)
             w1(c1)
             w2(c2)
             w3(c3)
-            # the single-flight loop's steps: the first sends the calm, then only the gust's changes
             if gust_from[i] >= 0 and (k == 0 or k >= gust_from[i]):
-                tracker = self._gusts[i]
-                sent[i] = steps_in_wind(fdm.step, fdm.set_wind_ned_mps, tracker, k * ratio, ratio,
-                                        float(self.airspeed_mps[i]), sent[i])
-                gust_mps[i] = tracker.speed_mps
-                if tracker.finished:
+                north, east, down = self._gust_units[i]
+                last = sent[i]
+                for speed in speeds[i]:
+                    if speed != last:
+                        set_wind(north * speed, east * speed, down * speed)
+                        last = speed
+                    if not run():
+                        raise SimulationError("JSBSim stopped")
+                sent[i] = last
+                if self._gusts[i].finished:
                     gust_from[i] = -1
+                    passed = True
             else:
                 for _ in steps:
                     if not run():
                         raise SimulationError("JSBSim stopped")
             pack(raw, 48 * i, r0(), r1(), r2(), r3(), r4(), r5())  # the flight state's six, in order
+        if passed:
+            self._next_gust_tick = _first_tick(gust_from)
         self._split()
 
     def telemetry(self, out: np.ndarray, rows: Sequence[int]) -> None:
@@ -313,6 +336,11 @@ class _JSBSimFleet:
     def run_info(self, i: int) -> tuple[str, float, tuple[float, float, float]]:
         p = self.plants[i]
         return p.name, p.dt_s, (p.home_lat_deg, p.home_lon_deg, p.home_alt_m)
+
+
+def _first_tick(gust_from: list[int]) -> float:
+    """The first tick any flight's gust may blow in (`_JSBSimFleet._gust_from`), inf when none will."""
+    return min((t for t in gust_from if t >= 0), default=math.inf)
 
 
 class _Traces:

@@ -52,10 +52,11 @@ def test_jsbsim_fleet_flights_are_the_flights_flown_alone_bit_for_bit(monkeypatc
     _assert_same_recordings(fleet.fly_fleet(configs, traces=range(3)), configs)
 
 
-def test_a_gust_that_passes_within_the_flight_leaves_the_flights_those_flown_alone():
-    # four gust lengths, so that the gusts end at either FDM step of a tick: with 5.008 m the fleet once
-    # kept the last tick's wind for one step more than the flight alone (measured)
-    configs = [dataclasses.replace(PAPER, duration_s=1.2, seed=i, gust=CosineGust(start_s=0.5, length_m=length_m))
+@pytest.mark.parametrize("base", [PAPER, JSBSIM], ids=["paper", "jsbsim"])
+def test_a_gust_that_passes_within_the_flight_leaves_the_flights_those_flown_alone(base):
+    # four gust lengths, so that the gusts end at either FDM step of a tick: with 5.008 m the paper fleet
+    # once kept the last tick's wind for one step more than the flight alone (measured)
+    configs = [dataclasses.replace(base, duration_s=1.2, seed=i, gust=CosineGust(start_s=0.5, length_m=length_m))
                for i, length_m in enumerate((5.0, 5.004, 5.008, 5.012))]
     _assert_same_recordings(fleet.fly_fleet(configs, traces=range(4)), configs)
 

@@ -1,9 +1,10 @@
 """Flying through a 1-cos gust (`cosim.environment.gust`): the distance flown since it started, step by step.
 
 A tracker's state, [distance flown (m), speed now (m/s)], lives in a small array that its steps
-(`tracker_step`, compiled) update in place; a paper-plant fleet keeps its trackers' states as the rows of
-one array (`GustTracker.adopt_state`), so that its compiled ticks step them too (`vertical_winds_rows`), by
-the very same function. `cosine_speed_mps` is the formula of `cosim.environment.gust`.
+(`tracker_step`, compiled) update in place; a fleet keeps its trackers' states as the rows of one array
+(`GustTracker.adopt_state`), so that one compiled call per tick steps them all (`speeds_rows`; on the paper
+plant `vertical_winds_rows`), by the very same function. `cosine_speed_mps` is the formula of
+`cosim.environment.gust`.
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ class GustTracker:
         self._state = row
 
     def constants(self) -> np.ndarray:
-        """What `vertical_winds_rows` reads of this tracker: [has a gust (1 or 0), start step, magnitude (m/s),
+        """What `speeds_rows` reads of this tracker: [has a gust (1 or 0), start step, magnitude (m/s),
         length H (m), the down component of its direction]."""
         g = self.gust
         return np.zeros(5) if g is None else np.array([1.0, self.start_step, g.magnitude_mps, g.length_m,
@@ -92,20 +93,31 @@ def tracker_step(state, fdm_step, start_step, airspeed_mps, fdm_dt_s, magnitude_
 
 
 @jit
-def vertical_winds_rows(k, ratio, fdm_dt_s, flying, airspeed_mps, constants, state, w_down, gust_mps):
-    """Tick k's vertical winds (m/s, + down) for N flights of `ratio` FDM steps each: `w_down[i, j]` over step
-    j, by `GustTracker.wind_ned_mps` on flight i's tracker (`constants[i]`, `state[i]`, updated) at its
-    airspeed `airspeed_mps[i]` (m/s, held over the tick), and its gust's speed after them in `gust_mps[i]`,
-    for the flights `flying` whose gust blows in this tick; the others' winds are zero."""
-    for i in range(w_down.shape[0]):
+def speeds_rows(k, ratio, fdm_dt_s, flying, airspeed_mps, constants, state, speeds, gust_mps):
+    """Tick k's gust speeds (m/s) for N flights of `ratio` FDM steps each: `speeds[i, j]` over step j, by
+    `GustTracker.wind_ned_mps` on flight i's tracker (`constants[i]`, `state[i]`, updated) at its airspeed
+    `airspeed_mps[i]` (m/s, held over the tick), and its gust's speed after them in `gust_mps[i]`, for the
+    flights `flying` whose gust blows in this tick; the others' speeds are zero. The wind over a step is the
+    tracker's direction times its speed."""
+    for i in range(speeds.shape[0]):
         c = constants[i]
         start = int(c[1])
         blows = c[0] > 0.0 and flying[i] and k >= start // ratio and not state[i, 0] > 2.0 * c[3]
         for j in range(ratio):
-            w_down[i, j] = 0.0
+            speeds[i, j] = 0.0
             step = k * ratio + j
             if blows and step >= start:
-                speed = tracker_step(state[i], step, start, airspeed_mps[i], fdm_dt_s, c[2], c[3])
-                w_down[i, j] = 0.0 if speed == 0.0 else c[4] * speed
+                speeds[i, j] = tracker_step(state[i], step, start, airspeed_mps[i], fdm_dt_s, c[2], c[3])
         if blows:
             gust_mps[i] = state[i, 1]
+
+
+@jit
+def vertical_winds_rows(k, ratio, fdm_dt_s, flying, airspeed_mps, constants, state, w_down, gust_mps):
+    """`speeds_rows` into the vertical winds (m/s, + down) `w_down` (N, ratio): the speeds times the down
+    component of each tracker's direction (zero where the air is calm)."""
+    speeds_rows(k, ratio, fdm_dt_s, flying, airspeed_mps, constants, state, w_down, gust_mps)
+    for i in range(w_down.shape[0]):
+        for j in range(ratio):
+            speed = w_down[i, j]
+            w_down[i, j] = 0.0 if speed == 0.0 else constants[i, 4] * speed

@@ -287,8 +287,14 @@ class JSBSimFDM:
         """The wind the loop drives, the gust (north, east, down; a downdraft is +down), m/s, applied from the
         next step. It goes to JSBSim's gust channel (`atmosphere/gust-*-fps`), which JSBSim adds to the steady
         wind of the initial conditions (`restart`) and to the turbulence."""
-        for write, value in zip(self._write_wind, np.asarray(wind_ned_mps, dtype=float).tolist()):
-            write(value / M_PER_FT)
+        self.set_wind_mps(*np.asarray(wind_ned_mps, dtype=float).tolist())
+
+    def set_wind_mps(self, north_mps: float, east_mps: float, down_mps: float) -> None:
+        """`set_wind_ned_mps` of three floats, no array: what a fleet's loop sends its gusts' winds by."""
+        write_north, write_east, write_down = self._write_wind
+        write_north(north_mps / M_PER_FT)
+        write_east(east_mps / M_PER_FT)
+        write_down(down_mps / M_PER_FT)
 
     def set_mass_properties(self, mass_scale: float, inertia_scale: float) -> None:
         """Scale the mass and the principal moments of inertia about the CG (call before `trim`).
