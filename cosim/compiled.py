@@ -5,17 +5,71 @@ source for later processes. Without numba it is `fn` itself, the same Python ari
 interpreter: the same results, only slower. (The controller has its own switch, `controller.kernel`,
 because its compiled step has a separate numpy reference.) `first_compile_announced` lets a command say
 so when a compile starts, which happens only on a fresh install.
+
+Numba checks a cached function against its own source file only, but the machine code of a compiled
+function holds the compiled functions it calls, from other files too: after a change to `gust_tracker.py`
+alone, the fleet's cached block call would still run the old gust. So at import `drop_stale_caches` compares
+the sources of `cosim` and `controller` (names, sizes, modification times) with what it saw last, and when
+they differ deletes the machine code cached beside them, which is then compiled anew.
 """
 
 from __future__ import annotations
 
 import contextlib
-from typing import Callable, Iterator
+import hashlib
+import importlib.util
+import os
+from pathlib import Path
+from typing import Callable, Iterator, Sequence
 
 try:
     import numba
 except Exception:  # any failure to import: no compiler on this machine
     numba = None
+
+
+STAMP_NAME = "numba-sources.sha256"
+"""The sources' fingerprint that `drop_stale_caches` keeps, in the first root's `__pycache__`."""
+
+
+def drop_stale_caches(roots: Sequence[Path]) -> bool:
+    """Delete the numba caches (`__pycache__/*.nbi`, `*.nbc`) under `roots` when a source (`*.py`) under them
+    changed since the last call (module docstring); True when they were deleted. Where the caches cannot be
+    written (a read-only install keeps them elsewhere), nothing is done."""
+    digest = hashlib.sha256()
+    for root in roots:
+        for path in sorted(root.rglob("*.py")):
+            stat = path.stat()
+            digest.update(f"{path.relative_to(root)} {stat.st_mtime_ns} {stat.st_size}\n".encode())
+    stamp = roots[0] / "__pycache__" / STAMP_NAME
+    fingerprint = digest.hexdigest()
+    try:
+        if stamp.read_text() == fingerprint:
+            return False
+    except OSError:
+        pass
+    try:
+        for root in roots:
+            for cached in [*root.rglob("__pycache__/*.nbi"), *root.rglob("__pycache__/*.nbc")]:
+                cached.unlink(missing_ok=True)
+        stamp.parent.mkdir(exist_ok=True)
+        partial = stamp.with_name(f"{STAMP_NAME}.{os.getpid()}")
+        partial.write_text(fingerprint)
+        os.replace(partial, stamp)
+    except OSError:
+        return False
+    return True
+
+
+def _source_roots() -> list[Path]:
+    """The packages whose compiled functions call each other: `cosim` and `controller` (not imported here)."""
+    spec = importlib.util.find_spec("controller")
+    found = [] if spec is None or spec.submodule_search_locations is None else spec.submodule_search_locations
+    return [Path(__file__).parent, *(Path(p) for p in found)]
+
+
+if numba is not None:
+    drop_stale_caches(_source_roots())
 
 
 def jit(fn: Callable) -> Callable:
