@@ -13,9 +13,10 @@ Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim
 - `fleet`  `cosim.fleet.fly_fleet` of `FLEET_N` = 32 flights of `b1`'s settings, seeds 0..31, `FLEET_S` = 30 s
            each, no traces (JSBSim instances, one batched controller call per tick);
 - `afleet` the fleet's own floor: `FLEET_N` bare instances from trim, trim controls held, stepped as the fleet
-           steps them (per tick each instance's steps in turn, in groups of `cosim.fleet.JSBSIM_GROUP`, one
-           group after the other), `FLEET_S` each: `afleet/a` is what stepping many instances costs JSBSim
-           itself (their working sets share the cache), `fleet/afleet` what the fleet adds to that;
+           steps them (per tick each instance's steps in turn, forward at even ticks and backward at odd
+           ones, in groups of `cosim.fleet.JSBSIM_GROUP`, one group after the other), `FLEET_S` each:
+           `afleet/a` is what stepping many instances costs JSBSim itself (their working sets share the
+           cache), `fleet/afleet` what the fleet adds to that;
 - `tick`     `b1` for `SINK_S` = 20 s with an observer that does nothing: the tick-by-tick loop that every
            sink gets (the ticks are fused only when the recorder alone watches); its cost is reported as
            microseconds per tick above `b1`;
@@ -221,8 +222,9 @@ def _bare_fleet() -> dict:
     rss0 = _peak_rss_mb()
     wall0 = time.perf_counter()
     for group in groups:
-        for _ in range(n_ticks):
-            for step in group:
+        backward = group[::-1]
+        for k in range(n_ticks):
+            for step in group if k % 2 == 0 else backward:
                 for _ in per_tick:
                     step()
     wall_s = time.perf_counter() - wall0
