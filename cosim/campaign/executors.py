@@ -55,15 +55,19 @@ class Pool:
     description: str
 
 
-def _worker_main(conn, announce: bool) -> None:
+def _worker_main(conn, rank: int | None) -> None:
     """A local worker: run `(fn, args)` calls from `conn` until told to stop; Ctrl-C is the parent's business.
-    The pool's first worker (`announce`) says on stderr when numba first compiles, the line `cosim fly`
-    prints (`cosim.compiled.first_compile_announced`), and starts the background compile of the other kinds of
-    flight (`cosim.precompile`): on a fresh install every worker compiles the same kernels at once, and one
-    line says so for all of them."""
+    `rank` numbers the pool's workers from 0 (None: a worker started again after one died), so that their
+    first chunks share a fresh install's compile (`cosim.campaign.first_compile`). The first worker (rank 0)
+    says on stderr when numba first compiles, the line `cosim fly` prints
+    (`cosim.compiled.first_compile_announced`), and starts the background compile of the other kinds of
+    flight (`cosim.precompile`): one line says so for all of them."""
+    from cosim.campaign import first_compile
+
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    first_compile.rank = rank
     conn.send("ready")
-    if not announce:
+    if rank != 0:
         _serve(conn)
         return
     from cosim import precompile
@@ -100,7 +104,7 @@ class LocalPool(cf.Executor):
         self._lock = threading.Lock()
         self._processes: set = set()
         self._closed = False
-        started = [self._launch(announce=i == 0) for i in range(workers)]
+        started = [self._launch(rank=i) for i in range(workers)]
         self._threads = [threading.Thread(target=self._feed, args=(self._ready(*pair),), daemon=True,
                                           name=f"cosim-worker-{i}") for i, pair in enumerate(started)]
         for thread in self._threads:
@@ -115,9 +119,9 @@ class LocalPool(cf.Executor):
         self._calls.put((future, fn, args))
         return future
 
-    def _launch(self, announce: bool = False):
+    def _launch(self, rank: int | None = None):
         parent, child = self._context.Pipe()
-        process = self._context.Process(target=_worker_main, args=(child, announce), daemon=True)
+        process = self._context.Process(target=_worker_main, args=(child, rank), daemon=True)
         process.start()
         child.close()
         with self._lock:

@@ -115,7 +115,10 @@ def _alone(config: FlightConfig) -> list[dict]:
 
 
 def run_chunk(chunk: Chunk) -> list[dict]:
-    """The rows of a chunk: each flight's id, index, case, controller and inputs, then its `fly_rows` row."""
-    rows = fly_rows([flight.config for flight in chunk.flights])
+    """The rows of a chunk: each flight's id, index, case, controller and inputs, then its `fly_rows` row (a
+    local pool's workers share their first chunks' compile: `cosim.campaign.first_compile`)."""
+    from cosim.campaign.first_compile import fly_first
+
+    rows = fly_first(fly_rows, [flight.config for flight in chunk.flights])
     return [{"id": f.id, "index": f.index, "case": f.case, "controller": f.controller, **f.inputs, **row}
             for f, row in zip(chunk.flights, rows)]
