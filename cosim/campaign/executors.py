@@ -7,7 +7,8 @@ the runner may retry such a chunk (`retries`, so that a chunk is tried at most 1
 - `local` (the default): `LocalPool`, one worker process per slot, each fed by a thread of this process. A
   worker that dies (killed, out of memory, a crash inside JSBSim) fails only the chunk it was flying, with
   `WorkerLost`, and is restarted; the other workers go on. (A `ProcessPoolExecutor` cannot do this: one dead
-  worker breaks the whole pool, and every chunk in flight with it.)
+  worker breaks the whole pool, and every chunk in flight with it.) The workers are numbered, so that on a
+  fresh install their first chunks share the compile (`cosim.campaign.first_compile`).
 - `dask`: a `LocalCluster` of `workers` single-threaded worker processes on 127.0.0.1, no dashboard, started
   with the scheduler settings a campaign needs: `allowed-failures = 0` (a chunk whose worker dies fails at once
   with `KilledWorker`, and the runner's own retries apply) and `worker-saturation = 1.0` (a worker holds only

@@ -39,6 +39,7 @@ WAIT_S = 20.0
 """The longest a later rank waits for rank 0's first chunk (s): a chunk that flies for long after its
 compile should not hold the others back for all of it."""
 POLL_S = 0.05
+"""How often a waiting rank looks at the lock (s)."""
 rank: int | None = None
 """This worker's number in its local pool (0 for the first), None outside one."""
 _flown = False
@@ -69,6 +70,7 @@ def fly_first(fly: Callable[[Sequence], list], configs: Sequence) -> list:
 
 
 def _lock_path() -> Path:
+    """The lock of this source tree's pools (module docstring), in the temporary directory."""
     where = str(Path(__file__).resolve().parents[1])
     return Path(tempfile.gettempdir()) / f"cosim-first-compile-{hashlib.sha256(where.encode()).hexdigest()[:16]}.lock"
 
