@@ -10,7 +10,8 @@ Numba checks a cached function against its own source file only, but the machine
 function holds the compiled functions it calls, from other files too: after a change to `gust_tracker.py`
 alone, the fleet's cached block call would still run the old gust. So at import `drop_stale_caches` compares
 the sources of `cosim` and `controller` (names, sizes, modification times) with what it saw last, and when
-they differ deletes the machine code cached beside them, which is then compiled anew.
+they differ deletes the machine code cached beside them, which is then compiled anew; and numba's saves are
+made safe between processes that compile at once (`cosim.cache_saves`).
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ import importlib.util
 import os
 from pathlib import Path
 from typing import Callable, Iterator, Sequence
+
+from cosim.cache_saves import lock_cache_saves
 
 try:
     import numba
@@ -70,6 +73,7 @@ def _source_roots() -> list[Path]:
 
 if numba is not None:
     drop_stale_caches(_source_roots())
+    lock_cache_saves()
 
 
 def jit(fn: Callable) -> Callable:
