@@ -20,6 +20,7 @@ import contextlib
 import hashlib
 import importlib.util
 import os
+import tempfile
 from pathlib import Path
 from typing import Callable, Iterator, Sequence
 
@@ -96,11 +97,16 @@ FIRST_COMPILE_NOTICE = ("compiling the numeric kernels for this machine, once: t
                         "(cosim.precompile); later flights load them from the cache")
 
 
-@contextlib.contextmanager
-def first_compile_announced(write: Callable[[str], None]) -> Iterator[None]:
+def first_compile_announced(write: Callable[[str], None]) -> contextlib.AbstractContextManager:
     """Within the block, `write(FIRST_COMPILE_NOTICE)` is called once when numba first compiles: on a fresh
-    install (or after a source change), not when it loads cached code. Uses numba's event API; nothing
-    without numba."""
+    install (or after a source change), not when it loads cached code."""
+    return on_first_compile(lambda: write(FIRST_COMPILE_NOTICE))
+
+
+@contextlib.contextmanager
+def on_first_compile(call: Callable[[], None]) -> Iterator[None]:
+    """Within the block, `call()` once, when numba first starts to compile (before it does; loading cached
+    code is no compile). Uses numba's event API; nothing without numba."""
     if numba is None:
         yield
         return
@@ -112,10 +118,17 @@ def first_compile_announced(write: Callable[[str], None]) -> Iterator[None]:
         def on_start(self, _event) -> None:
             if not self.said:
                 self.said = True
-                write(FIRST_COMPILE_NOTICE)
+                call()
 
         def on_end(self, _event) -> None:
             pass
 
     with event.install_listener("numba:compile", _FirstCompile()):
         yield
+
+
+def cache_lock_path(purpose: str) -> Path:
+    """A lock file in the temporary directory, one per `purpose` and numba cache (this source tree's, or the
+    one `NUMBA_CACHE_DIR` names), for the processes that compile into that cache."""
+    where = f"{os.environ.get('NUMBA_CACHE_DIR', '')}|{Path(__file__).resolve().parent}"
+    return Path(tempfile.gettempdir()) / f"cosim-{purpose}-{hashlib.sha256(where.encode()).hexdigest()[:16]}.lock"

@@ -19,13 +19,10 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import hashlib
 import os
 import signal
 import subprocess
 import sys
-import tempfile
-from pathlib import Path
 from typing import Callable, Iterator
 
 ENV = "COSIM_BACKGROUND_COMPILE"
@@ -80,9 +77,9 @@ def _only_one() -> Iterator[bool]:
     """True while this process holds the lock of its numba cache (module docstring), False if another does."""
     import fcntl
 
-    where = f"{os.environ.get('NUMBA_CACHE_DIR', '')}|{Path(__file__).resolve().parent}"
-    path = Path(tempfile.gettempdir()) / f"cosim-precompile-{hashlib.sha256(where.encode()).hexdigest()[:16]}.lock"
-    with open(path, "a") as lock:
+    from cosim.compiled import cache_lock_path
+
+    with open(cache_lock_path("precompile"), "a") as lock:
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:

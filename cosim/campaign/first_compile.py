@@ -3,7 +3,7 @@
 On a fresh install (`cosim.compiled`) every worker's first chunk would compile the same kernels at once: two
 workers on two cores do the work of one, twice. So the pool numbers its workers (`rank`, set in each worker
 process), and `fly_first` flies a worker's first chunk:
-- rank 0 flies it holding a lock (a file in the temporary directory, one per source tree), compiling what it
+- rank 0 flies it holding a lock (a file in the temporary directory, one per numba cache), compiling what it
   needs, the law's kernel first;
 - a later rank flies it under a watch that stops it at its first compile, before any is done. If nothing
   compiles (the kernels are cached), that was the chunk. Else it flies two ticks of the chunk's flights under
@@ -20,9 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import hashlib
 import os
-import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -59,8 +57,10 @@ def fly_first(fly: Callable[[Sequence], list], configs: Sequence) -> list:
     if rank == 0:
         with _held():
             return fly(configs)
+    from cosim.compiled import on_first_compile
+
     try:
-        with _stop_at_compile():
+        with on_first_compile(_would_compile):
             return fly(configs)
     except _WouldCompile:
         pass
@@ -70,9 +70,10 @@ def fly_first(fly: Callable[[Sequence], list], configs: Sequence) -> list:
 
 
 def _lock_path() -> Path:
-    """The lock of this source tree's pools (module docstring), in the temporary directory."""
-    where = str(Path(__file__).resolve().parents[1])
-    return Path(tempfile.gettempdir()) / f"cosim-first-compile-{hashlib.sha256(where.encode()).hexdigest()[:16]}.lock"
+    """The lock of this numba cache's pools (module docstring)."""
+    from cosim.compiled import cache_lock_path
+
+    return cache_lock_path("first-compile")
 
 
 @contextlib.contextmanager
@@ -100,20 +101,8 @@ def _wait_for_rank_0() -> None:
             return
 
 
-@contextlib.contextmanager
-def _stop_at_compile() -> Iterator[None]:
-    """Within the block, numba's first compile raises `_WouldCompile` before it starts."""
-    from numba.core import event
-
-    class _Stop(event.Listener):
-        def on_start(self, _event) -> None:
-            raise _WouldCompile
-
-        def on_end(self, _event) -> None:
-            pass
-
-    with event.install_listener("numba:compile", _Stop()):
-        yield
+def _would_compile() -> None:
+    raise _WouldCompile
 
 
 def _warm_up(fly: Callable[[Sequence], list], configs: Sequence) -> None:
