@@ -15,9 +15,10 @@ and the plant takes its `ratio` steps with its own gust wind. Each step is the s
 compiled kernel). The controller's part of the tick, for the whole group, is one compiled call
 (`cosim.fleet_law.CompiledLaw`), or the controller's own step where the kernel is not in use
 (`ReferenceLaw`); on JSBSim what remains per flight is four property writes, the steps and six property
-reads. With no flight traced, the ticks between the ends of flights are flown in blocks of up to
-`cosim.tick_ops.BLOCK_TICKS` (`CompiledLaw.fly`): on the paper plant each block is one compiled call, on
-JSBSim a loop of the law's compiled tick and the flights' JSBSim calls, without the loop's own bookkeeping
+reads (`cosim.fleet_jsbsim`). With no flight traced, the ticks between the ends of flights are flown in
+blocks of up to `cosim.tick_ops.BLOCK_TICKS` (`CompiledLaw.fly`), each one compiled call on the paper plant
+and, where JSBSim's compiled channel is in use (`cosim.plants.fdm_native`), on JSBSim too; elsewhere a loop
+of the law's compiled tick and the flights' JSBSim calls from Python, without the loop's own bookkeeping
 between the ticks; the same figures, bit for bit (tested).
 
 A flight that diverges (`cosim.bridge.divergence_reason`) stops alone at that tick: its figures so far
@@ -28,8 +29,6 @@ kept only for the flights named in `traces`.
 
 from __future__ import annotations
 
-import math
-import struct
 import time
 from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
@@ -40,11 +39,11 @@ from cosim.aircraft import load_linear_model, start_point
 from cosim.analysis.metrics import FleetMetrics
 from cosim.bridge import divergence_reason
 from cosim.config import FlightConfig
-from cosim.environment.gust_tracker import GustTracker, speeds_rows, vertical_winds_rows
+from cosim.environment.gust_tracker import GustTracker, vertical_winds_rows
 from cosim.environment.noise import SensorNoise
-from cosim.errors import SettingError, SimulationError
-from cosim.fleet_law import CompiledLaw, ReferenceLaw
-from cosim.flight import build_controller, build_plant, controller_gains
+from cosim.errors import SettingError
+from cosim.fleet_law import CompiledLaw, ReferenceLaw, paper_block
+from cosim.flight import build_controller, controller_gains
 from cosim.observer import PLANT_FIELDS, TICK_SLICES, Outcome, RunInfo, Tick
 from cosim.plants.paper import PaperFleet
 from cosim.recorder import Recorder, Recording
@@ -126,7 +125,12 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
     """One lockstep group (module docstring): its flights, and the wall time of its stepping."""
     first = configs[0]
     gusts = [GustTracker(c.gust, c.fdm_dt_s) for c in configs]
-    planes = (_PaperFleet if first.plant == "paper" else _JSBSimFleet)(configs, model, gusts)
+    if first.plant == "paper":
+        planes = _PaperFleet(configs, model, gusts)
+    else:
+        from cosim.fleet_jsbsim import JSBSimFleet  # JSBSim is loaded only for JSBSim fleets
+
+        planes = JSBSimFleet(configs, model, gusts)
     n = len(configs)
     shared = (planes.u_min == planes.u_min[0]).all() and (planes.u_max == planes.u_max[0]).all()
     limits = (planes.u_min[0], planes.u_max[0]) if shared else (planes.u_min, planes.u_max)  # one row when one
@@ -202,6 +206,7 @@ class _PaperFleet:
         self._gust_state = np.zeros((n, 2))
         for g, row in zip(gusts, self._gust_state):
             g.adopt_state(row)
+        self.block = paper_block  # `CompiledLaw`'s compiled block of ticks on this plant
         s = self.plant.flight_state  # [y (4), airspeed_mps, alpha_rad, altitude_m], updated by the steps
         self.y, self.airspeed_mps, self.alpha_rad, self.altitude_m = s[:, :4], s[:, 4], s[:, 5], s[:, 6]
 
@@ -219,7 +224,7 @@ class _PaperFleet:
         self.plant.advance(w_down)
 
     def step_arguments(self) -> tuple:
-        """What `cosim.fleet_law._paper_block` passes to the tick's winds (`winds`) and steps
+        """What `cosim.fleet_law.paper_block` passes to the tick's winds (`winds`) and steps
         (`PaperFleet.compiled_arguments`)."""
         return *self.winds(), *self.plant.compiled_arguments()
 
@@ -231,120 +236,6 @@ class _PaperFleet:
     def run_info(self, i: int) -> tuple[str, float, tuple[float, float, float]]:
         p = self.plant
         return p.name, p.dt_s, (p.home_lat_deg, p.home_lon_deg, p.home_alt_m)
-
-
-class _JSBSimFleet:
-    """The flights on N JSBSim instances (each trimmed, with its own turbulence seed). `y` (N, 4),
-    `alpha_rad`, `altitude_m`, `airspeed_mps` (N,) are the flights' state at the current tick. The tick's
-    loop over the flights talks to JSBSim through the property nodes' own getters and setters."""
-
-    def __init__(self, configs: Sequence[FlightConfig], model, gusts: list[GustTracker]) -> None:
-        from cosim.plants import jsbsim_plant  # JSBSim is loaded only for JSBSim fleets
-
-        self._commands_norm_rows, self._outputs_rows = jsbsim_plant.commands_norm_rows, jsbsim_plant.outputs_rows
-        self.plants = [build_plant(c, model) for c in configs]
-        first = self.plants[0]
-        n = len(self.plants)
-        self.dt_s, self.ratio = first.dt_s, configs[0].ratio
-        self.u_min = np.array([p.u_min for p in self.plants])
-        self.u_max = np.array([p.u_max for p in self.plants])
-        self._trim_u_si = np.array([p.trim.u_si for p in self.plants])
-        self._trim_y = np.array([[0.0, p.trim.airspeed_mps, 0.0, 0.0] for p in self.plants])
-        fdms = [p.fdm for p in self.plants]
-        self._flight = [(f.set_wind_mps, *f.command_writers, f.raw_step, *f.flight_state_readers) for f in fdms]
-        self._gust_from = [g.first_tick(self.ratio) for g in gusts]
-        """Per flight the first tick whose steps may meet its gust (-1: none, or passed)."""
-        self._gusts = gusts
-        self._gust_units = [g.unit_ned.tolist() for g in gusts]
-        self._gust_constants = np.array([g.constants() for g in gusts])
-        self._gust_state = np.zeros((n, 2))
-        for g, row in zip(gusts, self._gust_state):
-            g.adopt_state(row)
-        self._speeds = np.zeros((n, self.ratio))  # the gusts' speeds over the tick's steps (`speeds_rows`)
-        self._wind_sent = [None] * n  # per flight the gust speed (m/s) sent last
-        self._next_gust_tick = _first_tick(self._gust_from)
-        self._raw = np.zeros((n, 6))  # the raw flight state, six per flight (`JSBSimFDM.flight_state_readers`)
-        self._pack = struct.Struct("6d").pack_into
-        for i, f in enumerate(fdms):
-            self._pack(self._raw, 48 * i, *(read() for read in f.flight_state_readers))
-        self._state_si = np.zeros((n, 6))  # [q, airspeed, p, r, alpha, altitude] per flight
-        self.airspeed_mps, self.alpha_rad, self.altitude_m = (self._state_si[:, j] for j in (1, 4, 5))
-        self.y = np.zeros((n, 4))
-        self._commands = np.zeros((n, 4))
-        self._steps = range(self.ratio)
-        self._split()
-
-    def _split(self) -> None:
-        self._outputs_rows(self._raw, self._trim_y, self._state_si, self.y)
-
-    def step_arguments(self) -> None:
-        """None: no compiled steps (`_PaperFleet.step_arguments`); `fly` makes the JSBSim calls between the
-        law's ticks."""
-        return None
-
-    def fly(self, k: int, u_applied: np.ndarray, flying: np.ndarray, still: list[int], gust_mps: np.ndarray) -> None:
-        """Apply the inputs, take the tick's JSBSim steps and read the new state, flight by flight (those
-        `still` flying); `gust_mps` gets the gusts' magnitudes after them. The single-flight loop's steps: the
-        first tick sends the calm, then a flight's gust wind (its direction times `speeds_rows`'s speed) is
-        sent before a step only when it changes, until the gust has passed. The flights go in turn forward at
-        even ticks and backward at odd ones, so that a tick begins with the instances whose data the cache
-        still holds from the last: with 4, 8, 16 and 32 bare instances a step cost 0.8, 3.5, 1.8 and 3.6 %
-        less than stepped forward at every tick (best of five rounds; 6.41-6.77 us against 6.46-7.02, one
-        instance alone 6.02-6.17). Each flight's steps are its own, so the order changes no number."""
-        self._commands_norm_rows(u_applied, self._trim_u_si, self._commands)
-        commands = self._commands.tolist()
-        ratio, raw, sent, steps, gust_from, pack = (self.ratio, self._raw, self._wind_sent, self._steps,
-                                                    self._gust_from, self._pack)
-        speeds = None
-        if k == 0 or k >= self._next_gust_tick:
-            speeds_rows(k, ratio, self.dt_s, flying, self.airspeed_mps, self._gust_constants, self._gust_state,
-                        self._speeds, gust_mps)
-            speeds = self._speeds.tolist()
-        passed = False
-        for i in still if k % 2 == 0 else reversed(still):  # forward, then backward: see above
-            set_wind, w0, w1, w2, w3, run, r0, r1, r2, r3, r4, r5 = self._flight[i]
-            c0, c1, c2, c3 = commands[i]
-            w0(c0)
-            w1(c1)
-            w2(c2)
-            w3(c3)
-            if gust_from[i] >= 0 and (k == 0 or k >= gust_from[i]):
-                north, east, down = self._gust_units[i]
-                last = sent[i]
-                for speed in speeds[i]:
-                    if speed != last:
-                        set_wind(north * speed, east * speed, down * speed)
-                        last = speed
-                    if not run():
-                        raise SimulationError("JSBSim stopped")
-                sent[i] = last
-                if self._gusts[i].finished:
-                    gust_from[i] = -1
-                    passed = True
-            else:
-                for _ in steps:
-                    if not run():
-                        raise SimulationError("JSBSim stopped")
-            pack(raw, 48 * i, r0(), r1(), r2(), r3(), r4(), r5())  # the flight state's six, in order
-        if passed:
-            self._next_gust_tick = _first_tick(gust_from)
-        self._split()
-
-    def telemetry(self, out: np.ndarray, rows: Sequence[int]) -> None:
-        """The `rows` flights' blocks of `Tick.data` (`PLANT_FIELDS`) into `out` (N, width)."""
-        tick = Tick()
-        for i in rows:
-            self.plants[i].sample(tick)
-            out[i] = tick.data[PLANT_FIELDS]
-
-    def run_info(self, i: int) -> tuple[str, float, tuple[float, float, float]]:
-        p = self.plants[i]
-        return p.name, p.dt_s, (p.home_lat_deg, p.home_lon_deg, p.home_alt_m)
-
-
-def _first_tick(gust_from: list[int]) -> float:
-    """The first tick any flight's gust may blow in (`_JSBSimFleet._gust_from`), inf when none will."""
-    return min((t for t in gust_from if t >= 0), default=math.inf)
 
 
 class _Traces:

@@ -6,14 +6,15 @@ own step (the reference, when the compiled kernel is not in use); `CompiledLaw` 
 compiled call, the law's state kept in one array that the call updates in place and the reference input
 evaluated a block of ticks ahead (`cosim.tick_ops.ReferenceRows`).
 
-On the paper plant `CompiledLaw.fly` fuses a block of ticks into one compiled call (`_paper_block`): the
+On the paper plant `CompiledLaw.fly` fuses a block of ticks into one compiled call (`paper_block`): the
 law's part of each tick and, between the ticks, the gusts' winds and the plant's steps
 (`cosim.environment.gust_tracker.vertical_winds_rows`, `cosim.plants.paper._advance`), the very calls the
 fleet's loop makes, in its order, so the figures are bit for bit those of the ticks flown one by one
-(tested). On JSBSim a block is a loop here: per tick `_law_tick`, then the flights' JSBSim calls
-(`cosim.fleet._JSBSimFleet.fly`), the loop's own calls in its order. The last tick of a block is left to the
-loop after the law's part: its screen, the flights that end, its plant steps are the loop's. `ReferenceLaw`
-flies one tick at a time.
+(tested). On JSBSim the block is `cosim.fleet_jsbsim.jsbsim_block` where JSBSim's compiled channel is in use,
+else a loop here: per tick `law_tick`, then the flights' JSBSim calls from Python
+(`cosim.fleet_jsbsim.JSBSimFleet.fly`). The last tick of a block is left to the fleet's loop after the law's
+part: its screen, the flights that end, its plant steps are the loop's. `ReferenceLaw` flies one tick at a
+time.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from cosim.analysis.metrics import FleetMetrics, update_figures
 from cosim.compiled import jit, jit_part
 from cosim.environment.gust_tracker import vertical_winds_rows
 from cosim.environment.noise import SensorNoise, awgn_rows
+from cosim.errors import SimulationError
 from cosim.plants import paper
 from cosim.tick_ops import BLOCK_TICKS, ReferenceRows, clip_and_screen_rows, copy_rows_into, measure, rise_step
 
@@ -61,8 +63,8 @@ class ReferenceLaw:
 
 class CompiledLaw(ReferenceLaw):
     """`ReferenceLaw`'s ticks by compiled calls, in blocks up to `limit` within the reference input's rows and
-    the noise's block of draws (module docstring): on the paper plant (`planes.step_arguments()` not None)
-    one `_paper_block` per block, on JSBSim one `_law_tick` per tick."""
+    the noise's block of draws (module docstring): one `planes.block` per block where `planes.step_arguments()`
+    is not None, else one `law_tick` per tick."""
 
     def __init__(self, controller, state, noise: SensorNoise, metrics: FleetMetrics, planes) -> None:
         super().__init__(controller, state, noise, metrics, planes)  # the state stays the first tick's
@@ -75,7 +77,10 @@ class CompiledLaw(ReferenceLaw):
         self._out = (self.y_ref, self.y_meas, self.e, self.u_cmd, self.u_applied, self.saturated, self.suspect,
                      metrics.dt_s, *metrics.compiled_arguments())
         self._steps = planes.step_arguments()
-        """The paper plant's arrays for `_paper_block` (None: a JSBSim fleet, whose steps `planes.fly` makes)."""
+        """The plant's arrays for its block (None: a JSBSim fleet whose steps `planes.fly` makes from Python)."""
+        self._block = planes.block
+        """The compiled call that flies a block of ticks on this plant: `paper_block`, or
+        `cosim.fleet_jsbsim.jsbsim_block`."""
 
     def state(self, k: int):
         return self.controller.state_after(self._state, self._rise.copy(), k)
@@ -87,25 +92,28 @@ class CompiledLaw(ReferenceLaw):
         tick = (p.y, p.alpha_rad, p.altitude_m, flying, gust_mps, p.u_min, p.u_max, power_sum, inv_snr)
         end = min(limit, k + BLOCK_TICKS - j, start + draws.shape[0])
         if self._steps is not None:
-            flown, n_suspect = _paper_block(k, end, j, start, draws, rows, *tick, *self._flow, *self._out,
-                                            *self._steps)
+            flown, n_suspect = self._block(k, end, j, start, draws, rows, tick, self._flow, self._out, self._steps)
+            if flown == 0:
+                raise SimulationError("JSBSim stopped")
             return k + flown - 1, n_suspect
         flow, out, u_applied = self._flow, self._out, self.u_applied
-        while True:  # JSBSim: the law's compiled tick, then the flights' JSBSim calls
-            n_suspect = _law_tick(k, draws[k - start], rows[j], *tick, *flow, *out)
+        while True:  # the flights' plant steps from Python: the law's compiled tick, then `planes.fly`
+            n_suspect = law_tick(k, draws[k - start], rows[j], tick, flow, out)
             if n_suspect or k == end - 1:
                 return k, n_suspect
             p.fly(k, u_applied, flying, still, gust_mps)
             k, j = k + 1, j + 1
 
 
-@jit
-def _law_tick(k, draws, reference, y, alpha_rad, altitude_m, flying, gust_mps, u_min, u_max, power_sum, inv_snr,
-              rise, gains, consts, layout, slots, y_ref, y_meas, e, u_cmd, u_applied, saturated, suspect, dt,
-              bounds, sums, counts):
+@jit_part
+def law_tick(k, draws, reference, tick, flow, out):
     """`ReferenceLaw.fly` for one tick k of every row, with the compiled kernel: `draws` (N, 4) the tick's
-    normals, `reference` (2, m) u_m and du_m/dt at t_{k+1}; `rise` (N, width) the law's states, updated in
-    place; `slots` the starts of y_m and u_last in a state row. Returns how many flights are suspect."""
+    normals, `reference` (2, m) u_m and du_m/dt at t_{k+1}; `tick`, `flow` and `out` the arrays
+    `CompiledLaw.fly` names so, among them the law's states (N, width), updated in place, and the starts of
+    y_m and u_last in a state row (`slots`). Returns how many flights are suspect."""
+    y, alpha_rad, altitude_m, flying, gust_mps, u_min, u_max, power_sum, inv_snr = tick
+    rise, gains, consts, layout, slots = flow
+    y_ref, y_meas, e, u_cmd, u_applied, saturated, suspect, dt, bounds, sums, counts = out
     _law_inputs(k, draws, y, power_sum, inv_snr, rise, slots, y_ref, y_meas, e)
     new = rise_step(k, rise, gains, y_meas, reference[0:1], reference[1:2], consts, layout)
     return _law_outputs(k, new, y, alpha_rad, altitude_m, flying, gust_mps, u_min, u_max, rise, slots, u_cmd,
@@ -113,20 +121,15 @@ def _law_tick(k, draws, reference, y, alpha_rad, altitude_m, flying, gust_mps, u
 
 
 @jit
-def _paper_block(k0, k1, j0, draws_start, draws, reference, y, alpha_rad, altitude_m, flying, gust_mps, u_min, u_max,
-                 power_sum, inv_snr, rise, gains, consts, layout, slots, y_ref, y_meas, e, u_cmd, u_applied,
-                 saturated, suspect, dt, bounds, sums, counts, ratio, fdm_dt_s, airspeed_mps, gust_constants,
-                 gust_state, w_down, x, u_plant, plant_consts, aux, y_slots):
-    """`_law_tick` for ticks k0 .. k1 - 1, with the paper plant's steps between them (module docstring):
-    `draws[k - draws_start]` tick k's normals, `reference[j0 + k - k0]` its u_m and du_m/dt at t_{k+1}; the
-    gusts' and the plant's arrays those of `cosim.fleet._PaperFleet.step_arguments`. Returns (ticks flown,
-    how many flights the last one found suspect); the last tick's plant steps are not taken."""
+def paper_block(k0, k1, j0, draws_start, draws, reference, tick, flow, out, steps):
+    """`law_tick` for ticks k0 .. k1 - 1, with the paper plant's steps between them (module docstring):
+    `draws[k - draws_start]` tick k's normals, `reference[j0 + k - k0]` its u_m and du_m/dt at t_{k+1};
+    `steps` the gusts' and the plant's arrays (`cosim.fleet._PaperFleet.step_arguments`). Returns (ticks
+    flown, how many flights the last one found suspect); the last tick's plant steps are not taken."""
+    ratio, fdm_dt_s, airspeed_mps, gust_constants, gust_state, w_down, x, u_plant, plant_consts, aux, y_slots = steps
+    flying, gust_mps, u_applied = tick[3], tick[4], out[4]
     for k in range(k0, k1):
-        j = j0 + k - k0
-        _law_inputs(k, draws[k - draws_start], y, power_sum, inv_snr, rise, slots, y_ref, y_meas, e)
-        new = rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], consts, layout)
-        n_suspect = _law_outputs(k, new, y, alpha_rad, altitude_m, flying, gust_mps, u_min, u_max, rise, slots,
-                                 u_cmd, u_applied, saturated, suspect, dt, bounds, sums, counts, e)
+        n_suspect = law_tick(k, draws[k - draws_start], reference[j0 + k - k0], tick, flow, out)
         if n_suspect or k == k1 - 1:
             return k - k0 + 1, n_suspect
         copy_rows_into(u_plant, u_applied)

@@ -402,6 +402,13 @@ class JSBSimFDM:
         """The setters of the four normalised commands (`controls_norm` order)."""
         return self._write_cmds
 
+    def native_wrappers(self) -> list:
+        """The bindings' objects a compiled loop calls (`cosim.plants.fdm_native`): the instance, then the
+        property nodes of the four commands (`command_writers` order), the three gust winds (`set_wind_mps`
+        order) and the six flight-state readings (`flight_state_readers` order)."""
+        return [self._fdm, *(write.__self__ for write in (*self._write_cmds, *self._write_wind)),
+                *(read.__self__ for read in self._read_flight_state)]
+
     @property
     def raw_step(self):
         """JSBSim's own step (it returns False when JSBSim stopped): `step` without the check, for a tight loop."""

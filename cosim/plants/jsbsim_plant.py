@@ -16,9 +16,11 @@ import math
 import numpy as np
 
 from cosim.compiled import jit
+from cosim.environment.gust_tracker import speeds_rows
 from cosim.geodesy import LocalFrame, local_ned
 from cosim.observer import PLANT_FIELDS, Tick
 from cosim.plants.fdm import CMD_PER_SI, SAMPLED_WIDTH, FdmSample, JSBSimFDM, flight_state_rows, sampled_si
+from cosim.plants.fdm_native import fly_rows
 from cosim.units import PAPER_PER_SI, si_to_paper
 
 _AT = PLANT_FIELDS.start
@@ -122,3 +124,19 @@ def outputs_rows(raw, trim_y, state_si, y):
     for i in range(y.shape[0]):
         for j in range(4):
             y[i, j] = state_si[i, j] - trim_y[i, j]
+
+
+@jit
+def tick_rows(k, u_applied, flying, gust_mps, trim_u_si, commands, ratio, fdm_dt_s, airspeed_mps, gust_constants,
+              gust_state, speeds, units_ned, gust_from, sent, execs, command_nodes, wind_nodes, state_nodes, raw,
+              trim_y, state_si, y):
+    """A JSBSim fleet's tick k of plant work in one compiled call, the calls of
+    `cosim.fleet_jsbsim.JSBSimFleet.fly` in its order: the commands for `u_applied` (`commands_norm_rows`),
+    the gusts' speeds (`speeds_rows`), the flights' JSBSim calls (`cosim.plants.fdm_native.fly_rows`), their
+    outputs (`outputs_rows`). Returns the first flight whose JSBSim stopped, or -1."""
+    commands_norm_rows(u_applied, trim_u_si, commands)
+    speeds_rows(k, ratio, fdm_dt_s, flying, airspeed_mps, gust_constants, gust_state, speeds, gust_mps)
+    stopped = fly_rows(k, ratio, flying, commands, speeds, units_ned, gust_from, sent, gust_state, gust_constants,
+                       execs, command_nodes, wind_nodes, state_nodes, raw)
+    outputs_rows(raw, trim_y, state_si, y)
+    return stopped

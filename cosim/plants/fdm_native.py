@@ -1,0 +1,152 @@
+"""The JSBSim adapter's compiled channel: JSBSim's own C++ step and property nodes, called from numba.
+
+A fleet's tick makes a dozen JSBSim calls per flight (four commands, the steps, six readings). Through the
+Python bindings each costs a Python call (37 ns a reading, 48 ns a command, 0.1 us more a step than the C++
+step alone), and the loop around them about as much again. Here the same C++ functions are called from
+compiled code: `FGFDMExec::Run()`, `SGPropertyNode::getDoubleValue()` and `setDoubleValue(double)`, the
+very functions the bindings call, on the very objects, so every number is bit for bit the bindings' (tested).
+
+The objects' addresses are read from the bindings' wrapper objects, whose layout (jsbsim 1.2 and 1.3) is
+`PyObject_HEAD`, then for `FGFDMExec` the base class's pointer and its own (`thisptr`, 24 bytes in), for
+`FGPropertyNode` the Cython method table and the node pointer (24 bytes in). That layout is JSBSim's private
+affair, so nothing is trusted: the wrapper's size must match, and the word each pointer points to must be
+the C++ class's own virtual table (read through `/proc/self/mem`, which reports an unmapped address as an
+error instead of crashing). Where any check fails, or numba, the symbols or `/proc/self/mem` are missing, or
+`COSIM_JSBSIM_NATIVE=0` is set, `available()` is False and the fleet makes the same calls from Python.
+
+A C++ exception thrown inside `Run()` cannot cross compiled code; the aircraft's steps throw only for a
+malformed model (an unknown axis system or integrator), which its trim and first steps through the
+bindings meet first.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import struct
+
+import jsbsim
+
+from cosim.compiled import jit_part, numba
+from cosim.plants.fdm import M_PER_FT
+
+_RUN = "_ZN6JSBSim9FGFDMExec3RunEv"
+_GET = "_ZNK14SGPropertyNode14getDoubleValueEv"
+_SET = "_ZN14SGPropertyNode14setDoubleValueEd"
+_VTABLES = {"FGFDMExec": "_ZTVN6JSBSim9FGFDMExecE", "FGPropertyNode": "_ZTV14SGPropertyNode"}
+"""The wrapped C++ classes' virtual tables; an object's first word points 16 bytes into its table."""
+_LAYOUT = {"FGFDMExec": (40, 24), "FGPropertyNode": (32, 24)}
+"""Per wrapper class: its size (bytes), and where in it the C++ object's pointer is."""
+
+
+def _library() -> ctypes.CDLL | None:
+    """The bindings' shared library, with the symbols above, or None."""
+    path = getattr(getattr(jsbsim, "_jsbsim", None), "__file__", None)
+    try:
+        lib = ctypes.CDLL(path)
+        for name in (_RUN, _GET, _SET, *_VTABLES.values()):
+            getattr(lib, name)
+    except (OSError, TypeError, AttributeError):
+        return None
+    return lib
+
+
+def _read_word(address: int) -> int | None:
+    """The 8-byte word at `address` of this process, or None where it is not mapped."""
+    try:
+        fd = os.open("/proc/self/mem", os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        data = os.pread(fd, 8, address)
+    except (OSError, OverflowError, ValueError):
+        return None
+    finally:
+        os.close(fd)
+    return struct.unpack("Q", data)[0] if len(data) == 8 else None
+
+
+class _Layout:
+    """The checked addresses of the library's objects (module docstring)."""
+
+    def __init__(self, lib: ctypes.CDLL) -> None:
+        self._vtables = {name: ctypes.cast(getattr(lib, symbol), ctypes.c_void_p).value + 16
+                         for name, symbol in _VTABLES.items()}
+
+    def address(self, wrapper) -> int | None:
+        """The address of the C++ object `wrapper` (a `jsbsim.FGFDMExec` or `FGPropertyNode`) wraps, or None
+        where the checks fail."""
+        name = type(wrapper).__name__
+        size, offset = _LAYOUT.get(name, (None, None))
+        if size is None or type(wrapper).__basicsize__ != size:
+            return None
+        pointer = ctypes.c_uint64.from_address(id(wrapper) + offset).value
+        return pointer if pointer and _read_word(pointer) == self._vtables[name] else None
+
+
+_lib = _library() if numba is not None and os.environ.get("COSIM_JSBSIM_NATIVE", "1") != "0" else None
+_layout = None if _lib is None else _Layout(_lib)
+
+if _layout is not None:
+    import llvmlite.binding
+    from numba import types
+
+    llvmlite.binding.load_library_permanently(_lib._name)
+    run = types.ExternalFunction(_RUN, types.uint8(types.uint64))
+    """`FGFDMExec::Run()` of the instance at the address: nonzero while JSBSim runs."""
+    get = types.ExternalFunction(_GET, types.float64(types.uint64))
+    """`SGPropertyNode::getDoubleValue()` of the node at the address (JSBSim's units)."""
+    put = types.ExternalFunction(_SET, types.uint8(types.uint64, types.float64))
+    """`SGPropertyNode::setDoubleValue(value)` of the node at the address."""
+
+
+def available() -> bool:
+    """Whether the compiled channel is in use (module docstring)."""
+    return _layout is not None
+
+
+def addresses(wrappers) -> list[int] | None:
+    """The C++ addresses of `wrappers` (the bindings' objects, `JSBSimFDM.native_wrappers`), or None when
+    the channel is not in use or one fails its checks."""
+    found = [_layout.address(w) for w in wrappers] if _layout is not None else [None]
+    return None if None in found else found
+
+
+@jit_part
+def fly_rows(k, ratio, flying, commands, speeds, units_ned, gust_from, sent, gust_state, gust_constants, execs,
+             command_nodes, wind_nodes, state_nodes, raw):
+    """The JSBSim calls of `cosim.fleet_jsbsim.JSBSimFleet.fly`'s loop for tick k, compiled: per flight
+    `flying` (N,) in turn, forward at even ticks and backward at odd ones, its four normalised `commands` (N, 4) to
+    `command_nodes` (N, 4); its `ratio` steps (`execs` (N,)), each after its gust wind (`units_ned` (N, 3)
+    times `speeds` (N, ratio), m/s, sent in ft/s to `wind_nodes` (N, 3)) when the speed differs from the last
+    one `sent` (N,; NaN: none yet), while its gust may blow (`gust_from` (N,), the first tick; -1 none or
+    passed, set so when the tracker's `gust_state` (N, 2) shows it passed); then its six readings
+    (`state_nodes` (N, 6)) into `raw` (N, 6). Returns the first flight whose JSBSim stopped, or -1."""
+    n = execs.shape[0]
+    for o in range(n):
+        i = o if k % 2 == 0 else n - 1 - o
+        if not flying[i]:
+            continue
+        for j in range(4):
+            put(command_nodes[i, j], commands[i, j])
+        if gust_from[i] >= 0 and (k == 0 or k >= gust_from[i]):
+            last = sent[i]
+            for s in range(ratio):
+                speed = speeds[i, s]
+                if not speed == last:  # a NaN `last` compares unequal to any speed
+                    for c in range(3):
+                        put(wind_nodes[i, c], units_ned[i, c] * speed / M_PER_FT)
+                    last = speed
+                if not run(execs[i]):
+                    return i
+            sent[i] = last
+            if gust_state[i, 0] > 2.0 * gust_constants[i, 3]:
+                gust_from[i] = -1
+        else:
+            for s in range(ratio):
+                if not run(execs[i]):
+                    return i
+        for j in range(6):
+            raw[i, j] = get(state_nodes[i, j])
+    return -1
+
