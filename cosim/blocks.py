@@ -7,11 +7,13 @@ loop's tick and writes each tick into the recorder's preallocated rows, so the t
 one the tick-by-tick loop records (tested):
 - the controller's part of a tick (the noise, the measurement, the RISE kernel, the clip and screen, the
   telemetry, the recorder's row) is compiled code, `_measured`, the kernel and `_commanded`;
-- on the JSBSim stand-in a block of ticks is a tight Python loop around JSBSim's own calls (`_Workspace.fly`):
-  per tick the raw readings are packed into the workspace (`JSBSimFDM.raw_sampler`), one compiled call
-  (`_jsbsim_tick`: the plant's telemetry, the controller's part, JSBSim's normalised commands) does the rest, then the four commands are written
-  and JSBSim steps (in the gust's wind through the loop's own `_step_plant`, in a block of the gust's
-  ticks). What a tick reads and changes lives in one workspace array (`_Workspace`), filled from the
+- on the JSBSim stand-in, through JSBSim's compiled channel (`cosim.plants.fdm_native`), a block of calm
+  ticks is one compiled call (`_jsbsim_block`): per tick the raw readings into the workspace, the plant's
+  telemetry, the controller's part and JSBSim's normalised commands (`_jsbsim_tick`), the four commands
+  written, JSBSim's steps; a block of the gust's ticks is that call tick by tick without the steps, which
+  the loop's own `_step_plant` takes in the gust's wind. Where the channel is not in use the same calls
+  are a tight Python loop (`_Workspace.fly`): the readings packed by name (`JSBSimFDM.raw_sampler`),
+  `_jsbsim_tick`, the four writes, the steps. What a tick reads and changes lives in one workspace array (`_Workspace`), filled from the
   loop's state before the block and handed back after it, so the call takes few arguments (each costs
   about 0.1 us at every call);
 - on the paper plant whole blocks of ticks are one compiled call (`_fly_block`: the plant's telemetry,
@@ -49,11 +51,11 @@ from cosim.aircraft import ALPHA_LIMIT_RAD
 from cosim.tick_ops import BLOCK_TICKS, ReferenceRows, copy_into, copy_rows_into, rise_step
 from cosim.tick_ops import command as _command
 from cosim.tick_ops import measure as _measure
-from cosim.compiled import jit, numba
+from cosim.compiled import jit, jit_part, numba
 from cosim.environment.noise import awgn_rows
 from cosim.observer import PLANT_FIELDS, TICK_SLICES, Tick
 from cosim.errors import SimulationError
-from cosim.plants import paper
+from cosim.plants import fdm_native, paper
 from cosim.plants.jsbsim_plant import commands_norm_into, telemetry
 from cosim.recorder import Recorder
 
@@ -210,6 +212,10 @@ class _Workspace:
         self.data = self._views["data"]
         """The tick's data while a block flies."""
         self._read_raw = plant.fdm.raw_sampler(self._views["raw"])
+        found = fdm_native.addresses(plant.fdm.native_wrappers())
+        self._handles = None if found is None else np.array(found, dtype=np.uint64)
+        """The addresses `_jsbsim_block` takes (None: JSBSim's compiled channel is not in use)."""
+        self._ratio = ratio
         self.reference = self._views["reference"].reshape(BLOCK_TICKS, 2, rise.m)
         """Where the block's u_m and du_m/dt at t_{k+1} go, one row per tick."""
 
@@ -251,6 +257,8 @@ class _Workspace:
         saw the gust pass. Returns (ticks flown, the last was suspect: recorded, commanded, its steps not
         taken)."""
         data, fi, read, commands = self.data, self.fi, self._read_raw, self._views["commands"]
+        if self._handles is not None:
+            return self._fly_native(k0, k1, rows, saturated_rows, draws, gust_loop)
         w0, w1, w2, w3 = self.plant.fdm.command_writers
         run, steps = self.plant.fdm.raw_step, self._steps
         for k in range(k0, k1):
@@ -273,6 +281,24 @@ class _Workspace:
                 gust_loop._step_plant(k, float(data[_AIRSPEED]))
                 if gust_loop.gust.finished:
                     return k - k0 + 1, False
+        return k1 - k0, False
+
+    def _fly_native(self, k0: int, k1: int, rows, saturated_rows, draws, gust_loop) -> tuple[int, bool]:
+        """`fly` through JSBSim's compiled channel (module docstring)."""
+        work = (self._ratio, self.ws, self.fi, self._gains, rows, saturated_rows, draws, self._handles)
+        if gust_loop is None:
+            flown, status = _jsbsim_block(k0, k1, 0, True, *work)
+            if status < 0:
+                raise SimulationError("JSBSim stopped")
+            return flown, status > 0
+        for k in range(k0, k1):
+            gust_loop.show_gust(self.data)
+            _, status = _jsbsim_block(k, k + 1, k - k0, False, *work)
+            if status:
+                return k - k0 + 1, True
+            gust_loop._step_plant(k, float(self.data[_AIRSPEED]))
+            if gust_loop.gust.finished:
+                return k - k0 + 1, False
         return k1 - k0, False
 
 
@@ -336,6 +362,27 @@ def _fly_block(k0, k1, ratio, control_dt_s, plant_block, x, u_plant, w_down, pla
 
 
 @jit
+def _jsbsim_block(k0, k1, j0, steps, ratio, ws, fi, gains, rows, saturated_rows, draws, handles):
+    """Ticks k0 .. k1 - 1 of a block through JSBSim's compiled channel (module docstring), the j0-th and on of
+    the block (`_jsbsim_tick`'s j); `handles` the addresses of `JSBSimFDM.native_wrappers`. Per tick the
+    sample's readings into the workspace, `_jsbsim_tick`, the four commands, then with `steps` the tick's
+    `ratio` JSBSim steps. Returns (ticks flown, 1 when the last was suspect and its steps not taken, -1 when
+    JSBSim stopped, else 0)."""
+    w = fi[3:19]
+    raw, commands = ws[w[0]:w[1]], ws[w[4]:w[5]]
+    instance, command_nodes, sampled_nodes = handles[0], handles[1:5], handles[14:]
+    for k in range(k0, k1):
+        fdm_native.read_nodes(sampled_nodes, raw)
+        suspect = _jsbsim_tick(k, j0 + k - k0, ws, fi, gains, rows, saturated_rows, draws)
+        fdm_native.write_nodes(command_nodes, commands)
+        if suspect:
+            return k - k0 + 1, 1
+        if steps and not fdm_native.run_steps(instance, ratio):
+            return k - k0 + 1, -1
+    return k1 - k0, 0
+
+
+@jit_part
 def _jsbsim_tick(k, j, ws, fi, gains, rows, saturated_rows, draws):
     """Tick k, the j-th of its block, on JSBSim (`_Workspace`: `ws` the floats, `fi` the ints; `gains` the
     law's packed gains, the very array the controller's own compiled step takes, so the kernel compiles

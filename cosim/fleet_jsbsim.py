@@ -70,13 +70,13 @@ class JSBSimFleet:
 
     def _native_arguments(self, addresses: np.ndarray) -> tuple:
         """What `tick_rows` takes after (k, u_applied, flying, gust_mps), for the flights' C++ `addresses`
-        (N, 14; `JSBSimFDM.native_wrappers` order)."""
+        (N, 37; `JSBSimFDM.native_wrappers` order)."""
         gust_from = np.array(self._gust_from, dtype=np.int64)
         sent = np.full(len(self.plants), np.nan)  # no wind sent yet: the first tick's steps send the calm
         units = np.array(self._gust_units)
         return (self._trim_u_si, self._commands, self.ratio, self.dt_s, self.airspeed_mps, self._gust_constants,
                 self._gust_state, self._speeds, units, gust_from, sent, addresses[:, 0].copy(),
-                addresses[:, 1:5].copy(), addresses[:, 5:8].copy(), addresses[:, 8:].copy(), self._raw,
+                addresses[:, 1:5].copy(), addresses[:, 5:8].copy(), addresses[:, 8:14].copy(), self._raw,
                 self._trim_y, self._state_si, self.y)
 
     def _split(self) -> None:

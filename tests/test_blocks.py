@@ -5,12 +5,14 @@ import dataclasses
 import numpy as np
 import pytest
 
+from cosim import blocks
 from cosim.blocks import FusedFlight
 from cosim.config import FlightConfig
 from cosim.environment.gust import CosineGust
 from cosim.environment.noise import BLOCK_TICKS
 from cosim.flight import build_loop, fly
 from cosim.observer import Tick
+from cosim.plants import fdm_native
 from idle_observer import Idle
 
 # 4.5 s: the gust's ticks (from 0.5 s to about 1.7 s) fly tick by tick between blocks on the paper plant (in a
@@ -67,23 +69,54 @@ def test_the_hold_on_the_paper_plant_flies_tick_by_tick():
     assert FusedFlight.for_loop(build_loop(dataclasses.replace(PAPER, manoeuvre="hold"), [])[0], Tick()) is None
 
 
-def test_a_ctrl_c_inside_a_jsbsim_block_keeps_the_ticks_recorded(monkeypatch):
-    config = FlightConfig(plant="jsbsim", duration_s=0.6, gust=None, manoeuvre="paper", airspeed_filter_rps=0.0)
-    whole = fly(config)
-    loop, recorder = build_loop(config, [])
-    steps = {"n": 0}
-    run = loop.plant.fdm.raw_step
+CALM_JSBSIM = FlightConfig(plant="jsbsim", duration_s=0.6, gust=None, manoeuvre="paper", airspeed_filter_rps=0.0)
 
-    def interrupted_at_the_301st_step():  # the 151st tick's first step, inside the first block of 256
-        steps["n"] += 1
-        if steps["n"] == 301:
+
+@pytest.mark.parametrize("channel", [True, False], ids=["channel", "bindings"])
+def test_a_ctrl_c_inside_a_jsbsim_block_keeps_the_ticks_recorded(monkeypatch, channel):
+    if channel and not fdm_native.available():
+        pytest.skip("JSBSim's compiled channel is not in use here")
+    if not channel:
+        monkeypatch.setattr(fdm_native, "addresses", lambda wrappers: None)
+    whole = fly(CALM_JSBSIM)
+    loop, recorder = build_loop(CALM_JSBSIM, [])
+    if channel:  # Python raises a Ctrl-C that came during a compiled call when the call returns
+        block = blocks._jsbsim_block
+
+        def interrupted_on_return(*args):
+            block(*args)
             raise KeyboardInterrupt
-        return run()
 
-    monkeypatch.setattr(type(loop.plant.fdm), "raw_step", property(lambda self: interrupted_at_the_301st_step))
+        monkeypatch.setattr(blocks, "_jsbsim_block", interrupted_on_return)
+        recorded = 256  # the first block's ticks
+    else:
+        steps = {"n": 0}
+        run = loop.plant.fdm.raw_step
+
+        def interrupted_at_the_301st_step():  # the 151st tick's first step, inside the first block of 256
+            steps["n"] += 1
+            if steps["n"] == 301:
+                raise KeyboardInterrupt
+            return run()
+
+        monkeypatch.setattr(type(loop.plant.fdm), "raw_step", property(lambda self: interrupted_at_the_301st_step))
+        recorded = 151  # the interrupted tick was recorded before its steps
     outcome = loop.run()
     assert outcome.status == "interrupted"
     recording = recorder.recording
-    assert len(recording) == 151  # the interrupted tick was recorded before its steps
+    assert len(recording) == recorded
     for name in recording.channels:
-        np.testing.assert_array_equal(recording[name], whole.recording[name][:151], err_msg=name)
+        np.testing.assert_array_equal(recording[name], whole.recording[name][:recorded], err_msg=name)
+
+
+@pytest.mark.skipif(not fdm_native.available(), reason="JSBSim's compiled channel is not in use here")
+@pytest.mark.parametrize("config", [dataclasses.replace(CALM_JSBSIM, duration_s=2.0, gust=CosineGust(start_s=0.5)),
+                                    HOLD], ids=["jsbsim", "hold"])
+def test_jsbsim_blocks_through_the_channel_are_the_blocks_through_the_bindings(monkeypatch, config):
+    through_channel = fly(config)
+    monkeypatch.setattr(fdm_native, "addresses", lambda wrappers: None)
+    through_bindings = fly(config)
+    assert through_channel.outcome == through_bindings.outcome
+    for name in through_bindings.recording.channels:
+        np.testing.assert_array_equal(through_channel.recording[name], through_bindings.recording[name],
+                                      err_msg=name)

@@ -25,9 +25,10 @@ def test_the_addresses_are_the_wrapped_objects_and_anything_else_is_refused():
     fdm = JSBSimFDM("osprey")
     wrappers = fdm.native_wrappers()
     found = fdm_native.addresses(wrappers)
-    assert found is not None and len(set(found)) == len(wrappers) == 14
-    node = wrappers[-1]  # the altitude's node: the compiled reading is the bindings' reading
-    assert fdm_native._layout.address(node) == found[-1]
+    assert found is not None and len(found) == len(wrappers) == 37
+    # one address per object: 1 instance, 7 written nodes, 23 read (the flight state's six among them)
+    by_object = {id(w): a for w, a in zip(wrappers, found)}
+    assert len(set(found)) == len(by_object) == 31
     # not a wrapper, a wrapper of another class, and a node wrapper whose pointer is bent off its object
     assert fdm_native.addresses([object()]) is None
     assert fdm_native.addresses([fdm.jsbsim.get_property_manager()]) is None

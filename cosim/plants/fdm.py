@@ -405,9 +405,10 @@ class JSBSimFDM:
     def native_wrappers(self) -> list:
         """The bindings' objects a compiled loop calls (`cosim.plants.fdm_native`): the instance, then the
         property nodes of the four commands (`command_writers` order), the three gust winds (`set_wind_mps`
-        order) and the six flight-state readings (`flight_state_readers` order)."""
+        order), the six flight-state readings (`flight_state_readers` order) and a sample's 23 readings
+        (`raw_sampler` order): 37 in all."""
         return [self._fdm, *(write.__self__ for write in (*self._write_cmds, *self._write_wind)),
-                *(read.__self__ for read in self._read_flight_state)]
+                *(read.__self__ for read in (*self._read_flight_state, *self._read_sampled))]
 
     @property
     def raw_step(self):

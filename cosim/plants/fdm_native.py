@@ -113,6 +113,29 @@ def addresses(wrappers) -> list[int] | None:
 
 
 @jit_part
+def read_nodes(nodes, out):
+    """The values of the property `nodes` (addresses) into `out`, in order (JSBSim's units)."""
+    for j in range(nodes.shape[0]):
+        out[j] = get(nodes[j])
+
+
+@jit_part
+def write_nodes(nodes, values):
+    """`values` to the property `nodes` (addresses), in order (JSBSim's units)."""
+    for j in range(nodes.shape[0]):
+        put(nodes[j], values[j])
+
+
+@jit_part
+def run_steps(instance, n):
+    """`n` steps of the JSBSim `instance` (an address); False as soon as one reports JSBSim stopped."""
+    for _ in range(n):
+        if not run(instance):
+            return False
+    return True
+
+
+@jit_part
 def fly_rows(k, ratio, flying, commands, speeds, units_ned, gust_from, sent, gust_state, gust_constants, execs,
              command_nodes, wind_nodes, state_nodes, raw):
     """The JSBSim calls of `cosim.fleet_jsbsim.JSBSimFleet.fly`'s loop for tick k, compiled: per flight
@@ -127,8 +150,7 @@ def fly_rows(k, ratio, flying, commands, speeds, units_ned, gust_from, sent, gus
         i = o if k % 2 == 0 else n - 1 - o
         if not flying[i]:
             continue
-        for j in range(4):
-            put(command_nodes[i, j], commands[i, j])
+        write_nodes(command_nodes[i], commands[i])
         if gust_from[i] >= 0 and (k == 0 or k >= gust_from[i]):
             last = sent[i]
             for s in range(ratio):
@@ -142,11 +164,8 @@ def fly_rows(k, ratio, flying, commands, speeds, units_ned, gust_from, sent, gus
             sent[i] = last
             if gust_state[i, 0] > 2.0 * gust_constants[i, 3]:
                 gust_from[i] = -1
-        else:
-            for s in range(ratio):
-                if not run(execs[i]):
-                    return i
-        for j in range(6):
-            raw[i, j] = get(state_nodes[i, j])
+        elif not run_steps(execs[i], ratio):
+            return i
+        read_nodes(state_nodes[i], raw[i])
     return -1
 
