@@ -13,9 +13,9 @@ one the tick-by-tick loop records (tested):
   written, JSBSim's steps; a block of the gust's ticks is that call tick by tick without the steps, which
   the loop's own `_step_plant` takes in the gust's wind. Where the channel is not in use the same calls
   are a tight Python loop (`_Workspace.fly`): the readings packed by name (`JSBSimFDM.raw_sampler`),
-  `_jsbsim_tick`, the four writes, the steps. What a tick reads and changes lives in one workspace array (`_Workspace`), filled from the
-  loop's state before the block and handed back after it, so the call takes few arguments (each costs
-  about 0.1 us at every call);
+  `_jsbsim_tick`, the four writes, the steps. What a tick reads and changes lives in one workspace array
+  (`_Workspace`), filled from the loop's state before the block and handed back after it, so the call
+  takes few arguments (each costs about 0.1 us at every call);
 - on the paper plant whole blocks of ticks are one compiled call (`_fly_block`: the plant's telemetry,
   the controller's part, the plant's steps, tick after tick).
 

@@ -112,6 +112,17 @@ compiled (54 us per tick with the bare step at 11.0 us); the tick-by-tick `hold_
 A JSBSim fleet flew one tick per pass of its loop; now blocks of ticks between the ends of flights, its law's
 compiled tick and the flights' JSBSim calls, without the loop's bookkeeping: 5-14 % quicker in three of four
 alternated rounds, within the bench's noise (fleet/afleet 1.31 before, 1.36 and 1.32 after).
+
+JSBSim's compiled channel (`cosim.plants.fdm_native`: JSBSim's C++ step and property nodes called from
+compiled code) makes a JSBSim block one compiled call, of a fleet (the law's ticks and every flight's JSBSim
+calls) and of a single flight (per tick the 23 readings, the tick's compiled part, the four writes, the
+steps). The fleet went from 17.2 to 14.6-14.8 us per flight-tick (fleet/a 1.38 to 1.17-1.20, fleet/afleet
+1.28 to 1.09-1.10), b1 from 21.3 to 17.3 us per tick (b1/a 1.71 to 1.38), the hold from 29.3 to 25.3 us
+(hold/a 2.28 to 2.02), two runs with the same floors (a bare step 6.2-6.3 us). The floors step JSBSim through
+the Python bindings, whose `run()` costs 0.1 us a step more than the C++ step alone (6.11 against 6.01 us),
+so a little of the gain over them is that. `--profile` of b1 now, on a slow moment: the fused block 20.5 us
+per tick (84 %, JSBSim's steps inside it), the gust's steps from Python 1.7 us (7 %), glue 2.1 us (9 %),
+total 24.3 us.
 """
 
 from __future__ import annotations

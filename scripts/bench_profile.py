@@ -33,12 +33,14 @@ COMPONENTS = (
     ("plant.set_input", "set input"),
     ("controller.telemetry", "controller telemetry (K, beta, phi)"),
     ("blocks._jsbsim_tick", "fused JSBSim tick (one call)"),
+    ("blocks._jsbsim_block", "fused JSBSim block (steps included)"),
     ("blocks._fly_block", "fused blocks of ticks (one call)"),
 )
 """The loop's components, and the calls that stand in for several of them when the ticks are fused
-(`cosim.blocks`: on JSBSim the readings, one compiled call for the rest of the tick, the writes; on the
-paper plant whole blocks of ticks). On JSBSim "plant steps" are JSBSim's own steps, however they are
-called."""
+(`cosim.blocks`: on JSBSim through its compiled channel one call per block, the readings, the tick, the
+writes and JSBSim's steps inside it, else the readings, one compiled call for the rest of the tick, the
+writes; on the paper plant whole blocks of ticks). On JSBSim "plant steps" are JSBSim's own steps called
+from Python (the loop's ticks, and the gust's steps)."""
 
 
 def _timed(f, label: str, totals: dict, counts: dict):
@@ -99,7 +101,7 @@ def _fly(plant: str, wrap: bool) -> tuple[float, int, dict, dict]:
         plant_obj.set_input = _timed(plant_obj.set_input, "plant.set_input", totals, counts)
         loop.noise.sample = _timed(loop.noise.sample, "noise.sample", totals, counts)
         recorder.on_tick = _timed(recorder.on_tick, "recorder.on_tick", totals, counts)
-        fused = {name: getattr(blocks, name) for name in ("_jsbsim_tick", "_fly_block")}
+        fused = {name: getattr(blocks, name) for name in ("_jsbsim_tick", "_jsbsim_block", "_fly_block")}
         for name, f in fused.items():
             setattr(blocks, name, _timed(f, f"blocks.{name}", totals, counts))
     t0 = time.perf_counter()

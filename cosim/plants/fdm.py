@@ -196,8 +196,10 @@ class JSBSimFDM:
         self._read_sampled = [self._nodes[name].get_double_value for name in _SAMPLED]
         self._read_flight_state = [self._nodes[name].get_double_value for name in _FLIGHT_STATE]
         self._write_cmds = [self._nodes[name].set_double_value for name in _CONTROL_CMDS]
-        self._write_wind = [manager.get_node(f"atmosphere/gust-{axis}-fps", True).set_double_value
-                            for axis in ("north", "east", "down")]
+        wind_nodes = [manager.get_node(f"atmosphere/gust-{axis}-fps", True) for axis in ("north", "east", "down")]
+        self._write_wind = [node.set_double_value for node in wind_nodes]
+        self._native_wrappers = [self._fdm, *(self._nodes[name] for name in _CONTROL_CMDS), *wind_nodes,
+                                 *(self._nodes[name] for name in (*_FLIGHT_STATE, *_SAMPLED))]
         self._run = self._fdm.run
         self._fdm.load_ic(RESET_NAME, True)
         self._fdm.run_ic()
@@ -407,8 +409,7 @@ class JSBSimFDM:
         property nodes of the four commands (`command_writers` order), the three gust winds (`set_wind_mps`
         order), the six flight-state readings (`flight_state_readers` order) and a sample's 23 readings
         (`raw_sampler` order): 37 in all."""
-        return [self._fdm, *(write.__self__ for write in (*self._write_cmds, *self._write_wind)),
-                *(read.__self__ for read in (*self._read_flight_state, *self._read_sampled))]
+        return self._native_wrappers
 
     @property
     def raw_step(self):
