@@ -6,7 +6,7 @@ step alone), and the loop around them about as much again. Here the same C++ fun
 compiled code: `FGFDMExec::Run()`, `SGPropertyNode::getDoubleValue()` and `setDoubleValue(double)`, the
 very functions the bindings call, on the very objects, so every number is bit for bit the bindings' (tested).
 
-The objects' addresses are read from the bindings' wrapper objects, whose layout (jsbsim 1.2 and 1.3) is
+The objects' addresses are read from the bindings' wrapper objects, whose layout (jsbsim 1.3; 1.2.0 differs) is
 `PyObject_HEAD`, then for `FGFDMExec` the base class's pointer and its own (`thisptr`, 24 bytes in), for
 `FGPropertyNode` the Cython method table and the node pointer (24 bytes in). That layout is JSBSim's private
 affair, so nothing is trusted: the wrapper's size must match, and the word each pointer points to must be
@@ -15,8 +15,8 @@ error instead of crashing). Where any check fails, or numba, the symbols or `/pr
 `COSIM_JSBSIM_NATIVE=0` is set, `available()` is False and the fleet makes the same calls from Python.
 
 A C++ exception thrown inside `Run()` cannot cross compiled code; the aircraft's steps throw only for a
-malformed model (an unknown axis system or integrator), which its trim and first steps through the
-bindings meet first.
+malformed model (an unknown axis system or integrator), which the trim meets first: `run_ic`, through the
+bindings, runs every model's step once (`FGFDMExec::RunIC`), and so do the trim's own iterations.
 """
 
 from __future__ import annotations
