@@ -256,9 +256,9 @@ class _Workspace:
         and the loop's `_step_plant` steps it in the wind, and the block stops after the tick whose steps
         saw the gust pass. Returns (ticks flown, the last was suspect: recorded, commanded, its steps not
         taken)."""
-        data, fi, read, commands = self.data, self.fi, self._read_raw, self._views["commands"]
         if self._handles is not None:
             return self._fly_native(k0, k1, rows, saturated_rows, draws, gust_loop)
+        data, fi, read, commands = self.data, self.fi, self._read_raw, self._views["commands"]
         w0, w1, w2, w3 = self.plant.fdm.command_writers
         run, steps = self.plant.fdm.raw_step, self._steps
         for k in range(k0, k1):

@@ -155,7 +155,7 @@ class JSBSimFleet:
 
 
 def _first_tick(gust_from: list[int]) -> float:
-    """The first tick any flight's gust may blow in (`_JSBSimFleet._gust_from`), inf when none will."""
+    """The first tick any flight's gust may blow in (`JSBSimFleet._gust_from`), inf when none will."""
     return min((t for t in gust_from if t >= 0), default=math.inf)
 
 

@@ -6,13 +6,14 @@ step alone), and the loop around them about as much again. Here the same C++ fun
 compiled code: `FGFDMExec::Run()`, `SGPropertyNode::getDoubleValue()` and `setDoubleValue(double)`, the
 very functions the bindings call, on the very objects, so every number is bit for bit the bindings' (tested).
 
-The objects' addresses are read from the bindings' wrapper objects, whose layout (jsbsim 1.3; 1.2.0 differs) is
-`PyObject_HEAD`, then for `FGFDMExec` the base class's pointer and its own (`thisptr`, 24 bytes in), for
-`FGPropertyNode` the Cython method table and the node pointer (24 bytes in). That layout is JSBSim's private
-affair, so nothing is trusted: the wrapper's size must match, and the word each pointer points to must be
-the C++ class's own virtual table (read through `/proc/self/mem`, which reports an unmapped address as an
-error instead of crashing). Where any check fails, or numba, the symbols or `/proc/self/mem` are missing, or
-`COSIM_JSBSIM_NATIVE=0` is set, `available()` is False and the fleet makes the same calls from Python.
+The objects' addresses are read from the bindings' wrapper objects, whose layout (jsbsim 1.3; 1.2.0
+differs) is `PyObject_HEAD`, then for `FGFDMExec` the base class's pointer and its own (`thisptr`, 24 bytes
+in), for `FGPropertyNode` the Cython method table and the node pointer (24 bytes in). That layout is
+JSBSim's private affair, so nothing is trusted: the wrapper's size must match, and the word each pointer
+points to must be the C++ class's own virtual table (read through `/proc/self/mem`, which reports an
+unmapped address as an error instead of crashing). Where any check fails, or numba, the symbols or
+`/proc/self/mem` are missing, or `COSIM_JSBSIM_NATIVE=0` is set, `available()` is False and the fused ticks
+and fleets make the same calls from Python.
 
 A C++ exception thrown inside `Run()` cannot cross compiled code; the aircraft's steps throw only for a
 malformed model (an unknown axis system or integrator), which the trim meets first: `run_ic`, through the
@@ -139,8 +140,8 @@ def run_steps(instance, n):
 def fly_rows(k, ratio, flying, commands, speeds, units_ned, gust_from, sent, gust_state, gust_constants, execs,
              command_nodes, wind_nodes, state_nodes, raw):
     """The JSBSim calls of `cosim.fleet_jsbsim.JSBSimFleet.fly`'s loop for tick k, compiled: per flight
-    `flying` (N,) in turn, forward at even ticks and backward at odd ones, its four normalised `commands` (N, 4) to
-    `command_nodes` (N, 4); its `ratio` steps (`execs` (N,)), each after its gust wind (`units_ned` (N, 3)
+    `flying` (N,) in turn, forward at even ticks and backward at odd ones, its four normalised `commands`
+    (N, 4) to `command_nodes` (N, 4); its `ratio` steps (`execs` (N,)), each after its gust wind (`units_ned` (N, 3)
     times `speeds` (N, ratio), m/s, sent in ft/s to `wind_nodes` (N, 3)) when the speed differs from the last
     one `sent` (N,; NaN: none yet), while its gust may blow (`gust_from` (N,), the first tick; -1 none or
     passed, set so when the tracker's `gust_state` (N, 2) shows it passed); then its six readings
@@ -168,4 +169,3 @@ def fly_rows(k, ratio, flying, commands, speeds, units_ned, gust_from, sent, gus
             return i
         read_nodes(state_nodes[i], raw[i])
     return -1
-
