@@ -1,8 +1,8 @@
-"""Ticks fused into compiled calls, when only the recorder watches the paper's law (or, on JSBSim, the hold).
+"""Ticks fused into compiled calls, for the paper's law (or, on JSBSim, the hold), whoever watches.
 
-`cosim.bridge.Loop` makes about ten Python calls per controller tick, a microsecond or more each. When
-nothing can change the flight from outside and nothing but the `Recorder` looks at it, the loop hands its
-ticks to `FusedFlight.fly` instead, which runs the very same compiled parts in the very same order as the
+`cosim.bridge.Loop` makes about ten Python calls per controller tick, a microsecond or more each. Between two
+block boundaries nothing can change the flight from outside, so the loop hands its ticks to
+`FusedFlight.fly` instead, which runs the very same compiled parts in the very same order as the
 loop's tick and writes each tick into the recorder's preallocated rows, so the trace is bit for bit the
 one the tick-by-tick loop records (tested):
 - the controller's part of a tick (the noise, the measurement, the RISE kernel, the clip and screen, the
@@ -20,7 +20,8 @@ one the tick-by-tick loop records (tested):
   the controller's part, the plant's steps, tick after tick).
 
 Ticks are fused (`FusedFlight.block_end`) only when all of this holds, else the loop flies tick by tick:
-- the observers are one `Recorder`, the loop is not paced (`speed` 0);
+- a block never crosses a tick at which an observer's cadence falls (`cosim.deliveries`, which the loop asks
+  besides `block_end`; the observers are handed the block's rows after it, the pacing sleeps after it);
 - the controller is the paper's law (`FlightController`), by its compiled kernel: alone, or on JSBSim also
   under the outer loop and the airspeed filter (the hold). The outer loop's update ticks (every
   `OuterLoop.ratio` ticks) are the loop's, tick by tick; a block holds the ticks between two of them, whose
@@ -73,11 +74,11 @@ _VELOCITY = TICK_SLICES["velocity_ned_mps"].start
 class FusedFlight:
     """The fused ticks of one `Loop` (`for_loop` says whether it may have them)."""
 
-    def __init__(self, loop, tick: Tick) -> None:
+    def __init__(self, loop, tick: Tick, recorder: Recorder) -> None:
         self.loop = loop
         self.plant = loop.plant
         self.blocks = isinstance(loop.plant, paper.PaperPlant)
-        self.recorder: Recorder = loop.observers[0]
+        self.recorder = recorder
         rise = loop.controller.rise
         self.outer = loop.controller.outer
         self.rise = rise
@@ -101,15 +102,15 @@ class FusedFlight:
         self._calm_until = loop.gust.first_tick(loop.ratio)
 
     @staticmethod
-    def for_loop(loop, tick: Tick) -> FusedFlight | None:
-        """The fused ticks of `loop` when its settings allow them (module docstring), else None."""
+    def for_loop(loop, tick: Tick, recorder: Recorder) -> FusedFlight | None:
+        """The fused ticks of `loop`, written into `recorder`'s rows, when its settings allow them (module
+        docstring), else None."""
         ctrl = loop.controller
-        if (numba is None or loop.speed > 0 or len(loop.observers) != 1 or type(loop.observers[0]) is not Recorder
-                or not isinstance(ctrl, FlightController) or ctrl.rise.implementation != "compiled"
+        if (numba is None or not isinstance(ctrl, FlightController) or ctrl.rise.implementation != "compiled"
                 or (isinstance(loop.plant, paper.PaperPlant)
                     and (ctrl.outer is not None or ctrl.airspeed_filter is not None))):
             return None
-        return FusedFlight(loop, tick)
+        return FusedFlight(loop, tick, recorder)
 
     def block_end(self, k: int) -> int:
         """The end (exclusive) of the ticks that may be fused from tick `k` on; `k` itself when tick k must

@@ -6,7 +6,7 @@ Each controller tick `k` (time `t_s = k * control_dt_s`):
 3. the controller computes `u_k` from the measured outputs and the navigation sensors (`Navigation`:
    attitude, altitude, position and ground velocity, read from the tick); it is clipped at the actuator
    limits (saturated ticks are counted) and held (zero-order hold) over the next `ratio` FDM steps;
-4. observers see the tick;
+4. the tick is recorded (the recorder is the store of the flight's rows);
 5. the plant takes `ratio = fdm_rate_hz / control_rate_hz` steps (an integer, checked by the config),
    with the gust wind updated at every FDM step from the distance flown (the airspeed sampled at the
    tick is held over its FDM steps for that integral).
@@ -14,9 +14,13 @@ Each controller tick `k` (time `t_s = k * control_dt_s`):
 The bridge knows the controller only through the `Controller` protocol below, and the plant through
 `cosim.plants.base.Plant`.
 
-With only the recorder watching the paper's law (or the hold, on JSBSim) and nothing to change the flight from
-outside, the loop fuses these steps into compiled calls (`cosim.blocks`: one per tick on JSBSim, one per block
-of ticks on the paper plant), with the same results.
+With the paper's law (or the hold, on JSBSim), the loop fuses these steps into compiled calls (`cosim.blocks`:
+blocks of ticks, with the same results), whoever watches. After each block (or tick) it flew, it hands the
+other observers the rows recorded (`cosim.deliveries`): a block never crosses a tick at which an observer's
+cadence falls (`cosim.observer.Observer`). Gain changes and repositions, which observers ask for during
+those calls, take effect at the next block boundary, each recorded with the tick at which it took effect
+(the tick after the call: within an observer's cadence of the tick the request reached it, 20 ms for
+MAVLink at the defaults). A paced run (`speed > 0`) sleeps after each block until that block's end time.
 
 The loop stops early on divergence (non-finite signals, |alpha| beyond the aero model's range, altitude
 below 0) or Ctrl-C; the observers' `on_end` runs in every case, so no recorded data is lost.
@@ -34,6 +38,7 @@ import numpy as np
 from controller import RiseGains
 from controller.outer_loop import Guidance, Navigation, Task
 from cosim.aircraft import ALPHA_LIMIT_RAD
+from cosim.deliveries import Deliveries
 from cosim.environment.gust_tracker import GustTracker
 from cosim.environment.noise import SensorNoise
 from cosim.gains import ControllerGains
@@ -88,7 +93,8 @@ def navigation(tick: Tick) -> Navigation:
 
 @dataclass
 class Loop:
-    """Everything one run needs. `speed` is the pacing: 1 real time, 0 as fast as possible."""
+    """Everything one run needs. `speed` is the pacing: 1 real time, 0 as fast as possible (a paced run sleeps
+    after each block until the block's end time, `k_end * control_dt_s / speed` after the start)."""
 
     plant: Plant
     controller: Controller
@@ -116,25 +122,30 @@ class Loop:
 
     def run(self, progress=None) -> Outcome:
         """Fly all ticks; `progress(k)` is called every tick when given. Returns how the run ended."""
+        deliveries = Deliveries(self.observers)
+        info = self.run_info()
         for obs in self.observers:
-            obs.on_start(self.run_info())
+            obs.on_start(info)
+        deliveries.start(info)
+        store = deliveries.store
         tick = Tick()
         status: Status = "completed"
         message, done = "", 0
         from cosim.blocks import FusedFlight  # it builds on this module's compiled parts
 
-        blocks = FusedFlight.for_loop(self, tick)
+        blocks = FusedFlight.for_loop(self, tick, store)
         wall0 = time.perf_counter()
         try:
             while done < self.n_ticks:
                 k = done
-                end = k if blocks is None else blocks.block_end(k)
+                end = k if blocks is None else min(blocks.block_end(k), deliveries.bound(k))
                 if end > k:  # fused ticks, each stepped but a suspect last one
                     flown, suspect = blocks.fly(k, end)
                     done = k + flown
                     stepped = not suspect
                 else:
                     self._tick(k, tick)
+                    store.on_tick(tick)
                     done, suspect, stepped = k + 1, self._suspect, False
                 problem = _divergence(tick) if suspect else ""
                 if not (problem or stepped):
@@ -142,6 +153,7 @@ class Loop:
                 if progress is not None:
                     for j in range(k, done - bool(problem)):  # the ticks flown through their plant steps
                         progress(j)
+                deliveries.after_step()
                 if problem:
                     status, message = "diverged", f"diverged at t = {tick.t_s:.3f} s: {problem}"
                     break
@@ -149,6 +161,7 @@ class Loop:
                     _sleep_until(wall0 + done * self.control_dt_s / self.speed)
         except KeyboardInterrupt:
             status, message = "interrupted", f"interrupted at t = {done * self.control_dt_s:.3f} s"
+        deliveries.finish()
         if self.gains.pending:  # requests that came with the last tick: recorded, never in effect
             self.gains.apply(done)
         if self.tasks.pending:
@@ -184,8 +197,6 @@ class Loop:
         tick.data[_PHI_NORM] = shown.phi_norm
         tick.guidance[:] = shown.guidance
         self.show_gust(tick.data)
-        for obs in self.observers:
-            obs.on_tick(tick)
 
     def show_gust(self, data: np.ndarray) -> None:
         """The gust now into a tick's `data`, which keeps the last gust, so only a change is written."""

@@ -1,9 +1,8 @@
-"""What the loop shows its observers (recorder, rerun, MAVLink): one `Tick` per controller tick.
+"""What the loop shows its observers (recorder, rerun, MAVLink): the rows of the ticks it flew.
 
-Observers never touch the physics or the control law. The bridge calls, in order:
-`on_start(run)` once, `on_tick(tick)` after every controller tick, and `on_end(outcome)` once
-(also after a divergence or Ctrl-C). The arrays in a `Tick` are reused by the bridge: an
-observer copies what it keeps.
+Observers never touch the physics or the control law. The bridge calls, in order: `on_start(run)` once,
+then the observer's hand-over (`Observer`) as the flight goes, and `on_end(outcome)` once (also after a
+divergence or Ctrl-C). A row is one tick's `Tick.data` (`TICK_WIDTH` floats, fields `TICK_SLICES`).
 
 Vector slots:
 - outputs `y`, `y_meas`, `y_ref`, `e`: `[q, v, p, r]` (pitch rate rad/s, airspeed minus trim m/s,
@@ -136,7 +135,7 @@ class GainTable(Protocol):
         """The values a request may set (`lo <= value <= hi`)."""
 
     def request(self, name: str, value: float, sender: str = "") -> float:
-        """Queue a change for the next tick boundary; returns the value that will be in effect."""
+        """Queue a change for the next block boundary (`Observer`); returns the value that will be in effect."""
 
 
 @dataclass(frozen=True)
@@ -179,8 +178,32 @@ class Outcome:
 
 
 class Observer(Protocol):
+    """An observer of the loop (`cosim.bridge.Loop`), handed the rows of the ticks flown in blocks.
+
+    `on_block(rows, saturated, k0)`: `rows` (n, `TICK_WIDTH`) are the `Tick.data` of ticks k0 .. k0 + n - 1,
+    `saturated` (n, 4) their saturation flags; both are read-only views of the recorder's store, valid
+    during the call: an observer copies what it keeps.
+
+    `cadence_ticks` (read after `on_start`; absent means None) says when it is called:
+    - an int c >= 1: after every tick k with k % c == 0, with the rows since its last call, and once after
+      the last tick with the rest. No block of fused ticks crosses such a tick: it is the last tick of its
+      block. These ticks are the same on every path of the loop (fused or tick by tick), so a gain change or
+      a reposition it asks for during the call after tick k takes effect at tick k + 1 on every path: the
+      trace is deterministic for a given seed and request schedule. At the defaults (1 kHz) MAVLink's
+      cadence is 20 ticks: what a ground station asks takes effect within 20 ms of its arrival.
+    - None: after every block the loop flies, wherever the loop ends it (at most `cosim.tick_ops.BLOCK_TICKS`
+      ticks; at every tick where the loop flies tick by tick). Such an observer (rerun) only looks: a
+      request it made would take effect at a tick that depends on the loop's path.
+
+    An observer without `on_block` (a user's own, with `on_tick(tick)` only) is handed one `Tick` per row,
+    made from the rows (a `Tick` of its own, reused between calls), and its cadence is 1 unless it declares
+    one: it is called after every tick, so a request made at tick k takes effect at tick k + 1 as in the
+    tick-by-tick loop, and the loop fuses it in blocks of one tick. The ticks it sees are those of the
+    block's end: with a cadence c it sees tick k up to c - 1 ticks after it was flown.
+    """
+
     def on_start(self, run: RunInfo) -> None: ...
 
-    def on_tick(self, tick: Tick) -> None: ...
+    def on_block(self, rows: np.ndarray, saturated: np.ndarray, k0: int) -> None: ...
 
     def on_end(self, outcome: Outcome) -> None: ...

@@ -17,12 +17,12 @@ Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim
            ones, in groups of `cosim.fleet.JSBSIM_GROUP`, one group after the other), `FLEET_S` each:
            `afleet/a` is what stepping many instances costs JSBSim itself (their working sets share the
            cache), `fleet/afleet` what the fleet adds to that;
-- `tick`     `b1` for `SINK_S` = 20 s with an observer that does nothing: the tick-by-tick loop that every
-           sink gets (the ticks are fused only when the recorder alone watches); its cost is reported as
-           microseconds per tick above `b1`;
-- `rerun`, `mavlink`  `tick` with one sink instead (rerun saving to a file in a temporary directory;
-           MAVLink to udpout:127.0.0.1:14550, nobody listening): what a sink costs is reported on its own,
-           as microseconds per tick above `tick`;
+- `tick`     `b1` for `SINK_S` = 20 s with an observer that does nothing and the fused ticks switched off: the
+           tick-by-tick loop (the fused blocks' oracle); its cost is reported as microseconds per tick above
+           `b1`;
+- `rerun`, `mavlink`  `b1` for `SINK_S` with one sink instead (rerun saving to a file in a temporary directory;
+           MAVLink to udpout:127.0.0.1:14550, nobody listening), which the loop hands blocks of rows: what
+           a sink costs is reported on its own, as microseconds per tick above `b1`;
 - `paper1`, `paperN`  the command `cosim paper --runs 5` (seven table rows, one fleet each, 35 flights of 30 s)
            on 1 worker (`--workers 1`) and on `os.cpu_count()` workers, timed whole as a user meets it, from
            the start of its process to its end: imports, the pool's start-up, the tables, the exit.
@@ -270,8 +270,16 @@ def _flight(plant: str, control_rate_hz: float | None, sim_s: float = SIM_S, sin
         observers.append(MavlinkSink("udpout:127.0.0.1:14550"))
     loop, recorder = build_loop(case_config(plant, sim_s, control_rate_hz, hold), observers)
     rss0 = _peak_rss_mb()
+    if sink == "idle":  # the tick-by-tick loop: an idle observer alone would be fused in blocks of one tick
+        from cosim.blocks import FusedFlight
+
+        for_loop, FusedFlight.for_loop = FusedFlight.for_loop, staticmethod(lambda *args: None)
     wall0 = time.perf_counter()
-    outcome = loop.run()
+    try:
+        outcome = loop.run()
+    finally:
+        if sink == "idle":
+            FusedFlight.for_loop = for_loop
     wall_s = time.perf_counter() - wall0
     scratch.cleanup()
     done = outcome.ticks_done
@@ -280,7 +288,7 @@ def _flight(plant: str, control_rate_hz: float | None, sim_s: float = SIM_S, sin
 
 
 class _Idle:
-    """An observer that does nothing: the loop flies tick by tick for it."""
+    """An observer that does nothing (the `tick` case switches the fused ticks off for it)."""
 
     def on_start(self, run) -> None:
         pass
@@ -443,7 +451,8 @@ def main(argv: list[str] | None = None) -> int:
     if "rerun" in results:
         tick = results["tick"]["us_per_tick"]
         report["tick_by_tick_cost_us_per_tick"] = tick - results["b1"]["us_per_tick"]
-        report["sink_cost_us_per_tick"] = {sink: results[sink]["us_per_tick"] - tick for sink in ("rerun", "mavlink")}
+        report["sink_cost_us_per_tick"] = {sink: results[sink]["us_per_tick"] - results["b1"]["us_per_tick"]
+                                         for sink in ("rerun", "mavlink")}
     print(format_table(report))
     if args.json is not None:
         args.json.write_text(json.dumps(report, indent=2) + "\n")
@@ -521,7 +530,7 @@ def format_table(report: dict) -> str:
                          f"pool start-up {r['startup_s_median']:.2f} s (not timed)")
     if "sink_cost_us_per_tick" in report:
         lines.append(f"the tick-by-tick loop above b1: {report['tick_by_tick_cost_us_per_tick']:.1f} us per tick")
-        lines.append("sink cost above the tick-by-tick loop, us per tick: " + ", ".join(
+        lines.append("sink cost above b1, us per tick: " + ", ".join(
             f"{k} {v:.1f}" for k, v in report["sink_cost_us_per_tick"].items()))
     lines.append("ratios of wall time per simulated second: " + ", ".join(
         f"{k} = " + (f"{v:.2f}" if isinstance(v, float) else "[" + ", ".join(f"{x:.2f}" for x in v) + "]")

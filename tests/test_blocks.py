@@ -13,7 +13,7 @@ from cosim.environment.noise import BLOCK_TICKS
 from cosim.flight import build_loop, fly
 from cosim.observer import Tick
 from cosim.plants import fdm_native
-from idle_observer import Idle
+from idle_observer import Idle, tick_by_tick
 
 # 4.5 s: the gust's ticks (from 0.5 s to about 1.7 s) fly tick by tick between blocks on the paper plant (in a
 # block of their own on JSBSim, whose 2.5 s flight also flies calm blocks after the gust), and the noise draws a
@@ -38,8 +38,9 @@ HOLD = FlightConfig(duration_s=2.5, gust=CosineGust(start_s=0.5))
                          ids=["gust", "calm", "diverging", "jsbsim", "jsbsim-diverging", "hold", "hold-pitot",
                               "loiter"])
 def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config, monkeypatch):
-    assert FusedFlight.for_loop(build_loop(config, [])[0], Tick()) is not None
-    assert FusedFlight.for_loop(build_loop(config, [Idle()])[0], Tick()) is None
+    for observers in ([], [Idle()]):  # whoever watches
+        loop, recorder = build_loop(config, observers)
+        assert FusedFlight.for_loop(loop, Tick(), recorder) is not None
     blocks, fly_block = [], FusedFlight.fly
 
     def spy(fused, k, end):
@@ -50,7 +51,9 @@ def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config, monkeypatch):
     monkeypatch.setattr(FusedFlight, "fly", spy)
     ticks = []
     fast = fly(config, progress=ticks.append)
-    slow = fly(config, [Idle()])
+    with monkeypatch.context() as patched:
+        tick_by_tick(patched)
+        slow = fly(config, [Idle()])
     assert fast.outcome == slow.outcome
     assert ticks == list(range(fast.outcome.ticks_done - (fast.outcome.status == "diverged")))
     for name in slow.recording.channels:
@@ -66,7 +69,8 @@ def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config, monkeypatch):
 
 
 def test_the_hold_on_the_paper_plant_flies_tick_by_tick():
-    assert FusedFlight.for_loop(build_loop(dataclasses.replace(PAPER, manoeuvre="hold"), [])[0], Tick()) is None
+    loop, recorder = build_loop(dataclasses.replace(PAPER, manoeuvre="hold"), [])
+    assert FusedFlight.for_loop(loop, Tick(), recorder) is None
 
 
 CALM_JSBSIM = FlightConfig(plant="jsbsim", duration_s=0.6, gust=None, manoeuvre="paper", airspeed_filter_rps=0.0)

@@ -37,10 +37,18 @@ packet must carry a valid signature (unsigned ones, and forged or replayed ones,
 `unsigned` and dropped), from any address; telemetry is signed and goes to the named peer or to the
 sender of the first signed GCS heartbeat.
 
-Incoming traffic is read without blocking on every tick: at most `MAX_READS_PER_TICK` reads and
+Blocks: the loop hands the sink the rows of its ticks every `cadence_ticks` ticks (the shortest stream's
+period: 20 at 1 kHz; `cosim.observer.Observer`), ending on a tick of that period, and the sink sends every
+stream from its rows at the ticks above: the same messages, with the same content, as tick by tick. What
+differs from a call per tick: incoming traffic is read once per call, at its last row (what a ground
+station asks takes effect at the next tick, so within `cadence_ticks` of its arrival, 20 ms at the
+defaults), and the answers to it (and a STATUSTEXT of a reposition) go out after the streams of the earlier
+rows of that call, before those of the last row, as they do at a tick.
+
+Incoming traffic is read without blocking at each call: at most `MAX_READS_PER_TICK` reads and
 `MAX_MESSAGES_PER_TICK` trusted messages (the rest are counted in `over_budget`):
 - PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET: see `cosim.sinks.mavlink_params`; a list goes out
-  `PARAMS_PER_TICK` per tick, and a new request starts it again.
+  `PARAMS_PER_TICK` per tick of the call, and a new request starts it again.
 - COMMAND_LONG / COMMAND_INT: `cosim.sinks.mavlink_commands` (a table of handlers; unknown commands
   get MAV_RESULT_UNSUPPORTED). Served here: MAV_CMD_GET_HOME_POSITION, and MAV_CMD_REQUEST_MESSAGE for
   HOME_POSITION and every streamed message (others UNSUPPORTED), and with an outer loop
@@ -67,11 +75,12 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
 from controller.outer_loop import MANOEUVRES
 from cosim.errors import UsageError
-from cosim.observer import GUIDANCE_SLOTS, Outcome, RunInfo, Tick
+from cosim.observer import GUIDANCE_SLOTS, TICK_SLICES, Outcome, RunInfo, Tick
 from cosim.sinks.mavlink_commands import Command, CommandTable
 from cosim.sinks.mavlink_device import DEFAULT_URL, parse_device
 from cosim.sinks.mavlink_guidance import (MODE_FLAGS, custom_mode, manoeuvre_text, nav_controller_output,
@@ -121,6 +130,8 @@ _STATUSTEXT_CHARS = 50
 _MANOEUVRE, _CENTRE_NORTH, _CENTRE_EAST = (GUIDANCE_SLOTS[name] for name in ("manoeuvre", "centre_north_m",
                                                                              "centre_east_m"))
 _IMU_FIELDS_ACCEL_GYRO_PRESSURE_ALT = 0b111111 | (1 << 11)
+_FLOWN = [TICK_SLICES["guidance"].start + slot for slot in (_MANOEUVRE, _CENTRE_NORTH, _CENTRE_EAST)]
+"""The columns of a row (`Tick.data`) that say what is flown: a change is told in a STATUSTEXT."""
 
 
 def parse_mavlink_url(text: str) -> str | None:
@@ -218,7 +229,11 @@ class MavlinkSink:
         self._streams: tuple = ()
         self._run: RunInfo | None = None
         self._tick = Tick()
+        self._rows_tick = Tick()
+        """The row `on_block` sends from."""
         self._said: tuple | None = None
+        self.cadence_ticks = 1
+        """`cosim.observer.Observer`: the shortest period of the streams, in ticks (set by `on_start`)."""
 
     # --- Observer -------------------------------------------------------------------------------
 
@@ -234,6 +249,7 @@ class MavlinkSink:
             (period_ticks(rate_hz, run.control_dt_s), self._senders[name]) for name, rate_hz in STREAM_RATES_HZ
             if outer or name != "NAV_CONTROLLER_OUTPUT"
         )
+        self.cadence_ticks = min(period for period, _ in self._streams)
         if run.tasks is not None:
             self.commands.register(mavlink2.MAV_CMD_DO_REPOSITION,
                                    reposition_handler(run.tasks, run.home_alt_m, self._send_statustext))
@@ -241,15 +257,41 @@ class MavlinkSink:
         self.peer = None if self.device.waits else self.device.peer_name
         self._tx, self._rx = make_codecs(self.system_id, self.component_id, self.key)
 
+    def on_block(self, rows: np.ndarray, saturated: np.ndarray, k0: int) -> None:
+        """Rows of ticks k0 .. (`cosim.observer.Observer`; the cadence is `cadence_ticks`): for each row at
+        which a stream is due or the manoeuvre changes, in order, what `on_tick` sends there; at the last
+        row the incoming traffic is read, once, and up to `PARAMS_PER_TICK` parameters per row go out."""
+        n = rows.shape[0]
+        flown = rows[:, _FLOWN]
+        before = np.array(self._said if self._said is not None else (math.nan,) * len(_FLOWN))
+        changed = np.any(flown != np.vstack((before, flown[:-1])), axis=1)
+        due = set(np.flatnonzero(changed).tolist())
+        for period, _ in self._streams:
+            due.update(range((-k0) % period, n, period))
+        due.add(n - 1)
+        tick = self._rows_tick
+        for j in sorted(due):
+            tick.k = k0 + j
+            tick.data[:] = rows[j]
+            tick.saturated[:] = saturated[j]
+            self._at(tick, n if j == n - 1 else 0)
+
     def on_tick(self, tick: Tick) -> None:
+        """One tick (the loop hands the sink blocks, `on_block`; this serves a caller of its own)."""
+        self._at(tick, 1)
+
+    def _at(self, tick: Tick, ticks_read: int) -> None:
+        """What tick `tick` sends: the manoeuvre when it changed, then, when `ticks_read` > 0, the incoming
+        traffic (once) and `ticks_read` ticks' parameters, then the streams due."""
         self._tick = tick
         g = tick.guidance
         flown = (g[_MANOEUVRE], g[_CENTRE_NORTH], g[_CENTRE_EAST])
         if flown != self._said:
             self._said = flown
             self._send_statustext(manoeuvre_text(tick))
-        self._poll()
-        self._send_param_batch()
+        if ticks_read:
+            self._poll()
+            self._send_param_batch(ticks_read)
         for period, send in self._streams:
             if tick.k % period == 0:
                 send(tick)
@@ -446,10 +488,11 @@ class MavlinkSink:
     def _on_param_request_list(self, message, sender: str) -> None:
         self._param_next = 0
 
-    def _send_param_batch(self) -> None:
+    def _send_param_batch(self, ticks: int) -> None:
+        """The next parameters of a list being sent, `PARAMS_PER_TICK` per tick of `ticks`."""
         if self._param_next is None:
             return
-        stop = min(self._params.count, self._param_next + PARAMS_PER_TICK)
+        stop = min(self._params.count, self._param_next + PARAMS_PER_TICK * ticks)
         for index in range(self._param_next, stop):
             self._send_param(self._params.entry(index))
         self._param_next = None if stop == self._params.count else stop

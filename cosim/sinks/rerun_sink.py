@@ -21,12 +21,14 @@ without it, `default_rerun_target` spawns a viewer when a display and a viewer b
 `on_start` opens if that has not happened. `on_end` sends what is buffered and the outcome and flushes;
 `log_summary(text)` adds the summary document; `close()` ends the stream and stops the web viewer.
 
-Chunking: `on_tick` only copies the tick into preallocated numpy buffers. When a chunk is full (and at
-`on_end`) the buffers go out with one `send_columns` call per entity (`SENDS_PER_CHUNK`, see
+Chunking: the loop hands the sink whole blocks of rows (`on_block`, no cadence: `cosim.observer.Observer`),
+which it only copies into preallocated numpy buffers (`on_tick` is one row's block). When a chunk is full
+(and at `on_end`) the buffers go out with one `send_columns` call per entity (`SENDS_PER_CHUNK`, see
 `rerun_blueprint`) plus one `log` of the flown path's new segment. A chunk is `LIVE_CHUNK_S` of sim time
-in a real-time run (what a viewer shows lags by at most that) and at least `BATCH_CHUNK_TICKS` ticks in
-a run as fast as possible (each `send_columns` costs ~0.1 ms, so big chunks keep `on_tick` cheap). The
-3D pose is decimated to `POSE_RATE_HZ`.
+in a real-time run (what a viewer shows lags by at most that and a block, `cosim.tick_ops.BLOCK_TICKS`) and
+at least `BATCH_CHUNK_TICKS` ticks in a run as fast as possible (each `send_columns` costs ~0.1 ms, so big
+chunks keep the hand-over cheap). A chunk holds the same ticks however the blocks fell, so what is sent
+does not depend on them. The 3D pose is decimated to `POSE_RATE_HZ`.
 """
 
 from __future__ import annotations
@@ -82,6 +84,14 @@ _OUTER_COMMANDS = [GUIDANCE_SLOTS[name] for name in ("roll_cmd_rad", "pitch_cmd_
 _OUTER_ACTUALS = [TICK_SLICES[name].start for name in ("roll_rad", "pitch_rad", "altitude_m", "airspeed_mps",
                                                        "yaw_rad")]
 """The outer-loop buffer's columns: the commands (slots of `Tick.guidance`) and the actual values (`Tick.data`)."""
+_T_S, _PHI_NORM = TICK_SLICES["t_s"].start, TICK_SLICES["phi_norm"].start
+_Y, _Y_REF, _Y_MEAS, _E, _U_APPLIED, _U_CMD, _K, _BETA, _GUST, _WIND, _GUIDANCE, _POSITION = (
+    TICK_SLICES[name] for name in ("y", "y_ref", "y_meas", "e", "u_applied", "u_cmd", "K", "beta", "gust_ned_mps",
+                                   "wind_ned_mps", "guidance", "position_ned_m"))
+_RPY = [TICK_SLICES[name].start for name in ("roll_rad", "pitch_rad", "yaw_rad")]
+_ATTITUDE = _RPY + [TICK_SLICES[name].start for name in ("alpha_rad", "beta_rad")]
+_FLIGHT = [TICK_SLICES[name].start for name in ("airspeed_mps", "altitude_m")]
+"""Where the chunk's buffers read a row (`Tick.data`)."""
 _OUTCOME_LEVELS = {"completed": rr.TextLogLevel.INFO, "diverged": rr.TextLogLevel.ERROR}
 
 
@@ -322,40 +332,57 @@ class RerunSink:
             ),
         )
 
-    def on_tick(self, tick: Tick) -> None:
-        buf = self._buf
-        if buf is None:
+    def on_block(self, rows: np.ndarray, saturated: np.ndarray, k0: int) -> None:
+        """Rows of ticks k0 .. (`cosim.observer.Observer`) into the chunk's buffers, a chunk sent each time
+        one is full: the chunks, and so every series and segment sent, are those of tick after tick."""
+        if self._buf is None:
             return
-        i = buf.n
-        buf.t_s[i] = tick.t_s
-        out = buf.outputs[i]
-        out[:, 0] = tick.y
-        out[:, 1] = tick.y_ref
-        out[:, 2] = tick.y_meas
-        buf.e[i] = tick.e
-        buf.inputs[i, :, 0] = tick.u_applied
-        buf.inputs[i, :, 1] = tick.u_cmd
-        buf.saturated[i] = tick.saturated
-        buf.K[i] = tick.K
-        buf.beta[i] = tick.beta
-        buf.phi_norm[i] = tick.phi_norm
-        buf.attitude[i] = (tick.roll_rad, tick.pitch_rad, tick.yaw_rad, tick.alpha_rad, tick.beta_rad)
-        buf.gust[i] = tick.gust_ned_mps
-        buf.wind[i] = tick.wind_ned_mps
-        buf.flight[i] = (tick.airspeed_mps, tick.altitude_m)
+        at, n = 0, rows.shape[0]
+        while at < n:
+            take = min(n - at, self._buf.t_s.shape[0] - self._buf.n)
+            self._fill(rows[at:at + take], saturated[at:at + take], k0 + at)
+            at += take
+            if self._buf.full:
+                self._send_chunk()
+
+    def on_tick(self, tick: Tick) -> None:
+        """One tick: `on_block` of its row."""
+        self.on_block(tick.data[None], tick.saturated[None], tick.k)
+
+    def _fill(self, rows: np.ndarray, saturated: np.ndarray, k0: int) -> None:
+        """Rows that fit in the chunk's buffers, from tick k0 on."""
+        buf = self._buf
+        i, j = buf.n, buf.n + rows.shape[0]
+        buf.t_s[i:j] = rows[:, _T_S]
+        out = buf.outputs[i:j]
+        out[:, :, 0] = rows[:, _Y]
+        out[:, :, 1] = rows[:, _Y_REF]
+        out[:, :, 2] = rows[:, _Y_MEAS]
+        buf.e[i:j] = rows[:, _E]
+        buf.inputs[i:j, :, 0] = rows[:, _U_APPLIED]
+        buf.inputs[i:j, :, 1] = rows[:, _U_CMD]
+        buf.saturated[i:j] = saturated
+        buf.K[i:j] = rows[:, _K]
+        buf.beta[i:j] = rows[:, _BETA]
+        buf.phi_norm[i:j] = rows[:, _PHI_NORM]
+        buf.attitude[i:j] = rows[:, _ATTITUDE]
+        buf.gust[i:j] = rows[:, _GUST]
+        buf.wind[i:j] = rows[:, _WIND]
+        buf.flight[i:j] = rows[:, _FLIGHT]
         if self._outer:
-            self._guidance[:] = tick.guidance
-            buf.outer[i, :, 0] = self._guidance[_OUTER_COMMANDS]
-            buf.outer[i, :, 1] = tick.data[_OUTER_ACTUALS]
-        if tick.k % self._pose_every == 0:
-            j = buf.n_pose
-            buf.pose_t_s[j] = tick.t_s
-            buf.position_ned_m[j] = tick.position_ned_m
-            buf.rpy_rad[j] = (tick.roll_rad, tick.pitch_rad, tick.yaw_rad)
-            buf.n_pose = j + 1
-        buf.n = i + 1
-        if buf.full:
-            self._send_chunk()
+            guidance = rows[:, _GUIDANCE]
+            self._guidance[:] = guidance[-1]
+            buf.outer[i:j, :, 0] = guidance[:, _OUTER_COMMANDS]
+            buf.outer[i:j, :, 1] = rows[:, _OUTER_ACTUALS]
+        every = self._pose_every
+        posed = np.arange((-k0) % every, rows.shape[0], every)  # the rows of ticks k with k % every == 0
+        if posed.size:
+            p, q = buf.n_pose, buf.n_pose + posed.size
+            buf.pose_t_s[p:q] = rows[posed, _T_S]
+            buf.position_ned_m[p:q] = rows[posed, _POSITION]
+            buf.rpy_rad[p:q] = rows[posed, _RPY]
+            buf.n_pose = q
+        buf.n = j
 
     def on_end(self, outcome: Outcome) -> None:
         rec = self._rec
