@@ -68,6 +68,15 @@ class Attack:
         return data
 
 
+class PerTickSink(MavlinkSink):
+    """The sink called after every tick (a cadence of 1): it reads the link once per tick, as the attack's
+    one burst per tick assumes (the loop hands the plain sink a call per stream period, 20 ticks)."""
+
+    def on_start(self, run) -> None:
+        super().on_start(run)
+        self.cadence_ticks = 1
+
+
 def resident_bytes() -> int:
     """This process's resident set now (Linux /proc; 0 elsewhere, which makes the memory check vacuous)."""
     status = Path("/proc/self/status")
@@ -88,7 +97,7 @@ def test_a_hostile_peer_changes_nothing_and_is_counted():
     try:
         baseline = fly(config, [MavlinkSink(station.url)])
         attack = Attack(seed=3)
-        sink = MavlinkSink(station.url)
+        sink = PerTickSink(station.url)
         before = peak = resident_bytes()
 
         def attack_and_measure(peer: GroundStation) -> None:

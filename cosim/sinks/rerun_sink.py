@@ -378,9 +378,10 @@ class RerunSink:
         posed = np.arange((-k0) % every, rows.shape[0], every)  # the rows of ticks k with k % every == 0
         if posed.size:
             p, q = buf.n_pose, buf.n_pose + posed.size
-            buf.pose_t_s[p:q] = rows[posed, _T_S]
-            buf.position_ned_m[p:q] = rows[posed, _POSITION]
-            buf.rpy_rad[p:q] = rows[posed, _RPY]
+            posed_rows = rows[posed]
+            buf.pose_t_s[p:q] = posed_rows[:, _T_S]
+            buf.position_ned_m[p:q] = posed_rows[:, _POSITION]
+            buf.rpy_rad[p:q] = posed_rows[:, _RPY]
             buf.n_pose = q
         buf.n = j
 
