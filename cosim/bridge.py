@@ -20,7 +20,8 @@ other observers the rows recorded (`cosim.deliveries`): a block never crosses a 
 cadence falls (`cosim.observer.Observer`). Gain changes and repositions, which observers ask for during
 those calls, take effect at the next block boundary, each recorded with the tick at which it took effect
 (the tick after the call: within an observer's cadence of the tick the request reached it, 20 ms for
-MAVLink at the defaults). A paced run (`speed > 0`) sleeps after each block until that block's end time.
+MAVLink at the defaults). A paced run (`speed > 0`) sleeps after each block until that block's end time,
+then hands its rows over: observers never see a tick before its time.
 
 The loop stops early on divergence (non-finite signals, |alpha| beyond the aero model's range, altitude
 below 0) or Ctrl-C; the observers' `on_end` runs in every case, so no recorded data is lost.
@@ -94,7 +95,8 @@ def navigation(tick: Tick) -> Navigation:
 @dataclass
 class Loop:
     """Everything one run needs. `speed` is the pacing: 1 real time, 0 as fast as possible (a paced run sleeps
-    after each block until the block's end time, `k_end * control_dt_s / speed` after the start)."""
+    after each block until the block's end time, `k_end * control_dt_s / speed` after the start, then hands the
+    observers its rows)."""
 
     plant: Plant
     controller: Controller
@@ -153,12 +155,12 @@ class Loop:
                 if progress is not None:
                     for j in range(k, done - bool(problem)):  # the ticks flown through their plant steps
                         progress(j)
+                if self.speed > 0 and not problem:  # the block's end time, before the observers see it
+                    _sleep_until(wall0 + done * self.control_dt_s / self.speed)
                 deliveries.after_step()
                 if problem:
                     status, message = "diverged", f"diverged at t = {tick.t_s:.3f} s: {problem}"
                     break
-                if self.speed > 0:
-                    _sleep_until(wall0 + done * self.control_dt_s / self.speed)
         except KeyboardInterrupt:
             status, message = "interrupted", f"interrupted at t = {done * self.control_dt_s:.3f} s"
         deliveries.finish()

@@ -115,8 +115,8 @@ def _split(name: str) -> tuple[str, int | None]:
 
 
 class ControllerGains(RequestQueue):
-    """A `GainTable` over a `RiseGains`: `request` checks and queues, `apply` hands the loop the gains for the
-    next tick and records the requests."""
+    """A `GainTable` over a `RiseGains`: `request` checks and queues, `apply(k)` hands the loop the gains from
+    tick k on (the next block boundary, `cosim.observer.Observer`) and records the requests with k."""
 
     def __init__(self, gains: RiseGains, ranges: dict[str, GainRange]):
         super().__init__()

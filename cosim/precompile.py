@@ -52,13 +52,11 @@ def fly_every_kind() -> None:
     """Fly a second or two of every kind of flight, in this process: the kernels each compiles are cached.
 
     The kinds: on JSBSim the hold, the paper's manoeuvre and the loiter, each in fused ticks and tick by tick
-    (an observer besides the recorder), with a gust to its end; the paper plant both ways; a fleet on each
-    plant, one flight traced."""
+    (`Retune`), with a gust to its end; the paper plant both ways; a fleet on each plant, one flight traced."""
     from cosim.config import FlightConfig
     from cosim.environment.gust import CosineGust
     from cosim.fleet import fly_fleet
     from cosim.flight import fly
-    from cosim.recorder import Recorder
 
     gust = CosineGust(start_s=0.2)  # 1.2 s long at 25 m/s: the flights meet its start, its ticks, its end
     paper = {"manoeuvre": "paper", "anti_windup": False, "airspeed_filter_rps": 0.0}
@@ -67,9 +65,24 @@ def fly_every_kind() -> None:
                FlightConfig(plant="paper", duration_s=1.6, gust=gust)]
     for config in flights:
         fly(config)
-        fly(config, [Recorder()])
+        fly(config, [Retune()])
     for config in (flights[1], flights[3]):
         fly_fleet([dataclasses.replace(config, seed=seed) for seed in (0, 1)], traces=[0])
+
+
+class Retune:
+    """An observer that sets K_1 to its own value after every tick, as a ground station could: every tick then
+    has a request pending, so the loop flies each tick by tick (`cosim.bridge.Loop._tick`), the flight
+    unchanged."""
+
+    def on_start(self, run) -> None:
+        self.gains = run.gains
+
+    def on_tick(self, tick) -> None:
+        self.gains.request("K_1", self.gains.get("K_1"))
+
+    def on_end(self, outcome) -> None:
+        pass
 
 
 @contextlib.contextmanager

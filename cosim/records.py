@@ -1,4 +1,5 @@
-"""The requests from the ground (gain changes, repositions): queued between two ticks, then recorded,
+"""The requests from the ground (gain changes, repositions): queued while an observer runs between two
+blocks of ticks, applied at the next block boundary and recorded with the tick at which they took effect,
 boundedly, so that a flood of refused requests cannot grow the record without end.
 
 Every accepted request is kept (each is a change of the flight); refused ones are kept up to
@@ -14,7 +15,8 @@ MAX_REFUSED_RECORDS = 20
 
 class RequestQueue:
     """Requests queued by `_queue` (each a frozen dataclass with a tick field `k`, -1 while queued) and
-    recorded by `_flush(k)` as made before tick `k`; a subclass says which are refusals (`_refused`)."""
+    recorded by `_flush(k)` with tick `k`, the first tick flown with them; a subclass says which are refusals
+    (`_refused`)."""
 
     def __init__(self) -> None:
         self._pending: list = []

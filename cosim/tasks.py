@@ -34,7 +34,8 @@ low-altitude turbulence model."""
 @dataclass(frozen=True)
 class Reposition:
     """One request to loiter about (`lat_deg`, `lon_deg`) at `altitude_m` (NaN: unchanged), applied between
-    ticks `k` and `k + 1` (-1 while queued) when `accepted`; `reason` says why not."""
+    ticks `k - 1` and `k`, at a block boundary (`k` the first tick whose control step has it, -1 while queued;
+    the outer loop steers to it from its next update) when `accepted`; `reason` says why not."""
 
     k: int
     lat_deg: float
@@ -48,8 +49,8 @@ class Reposition:
 
 class TaskRequests(RequestQueue):
     """The task of a flight's outer loop (None: the paper's manoeuvre, which has none), as observers may
-    move it: `reposition` checks and queues, the loop calls `apply` between ticks (the refused requests are
-    queued too, so that every record carries the tick it was made before)."""
+    move it: `reposition` checks and queues, the loop calls `apply` at the next block boundary (the refused
+    requests are queued too, so that every record carries the tick it was made before)."""
 
     def __init__(self, task: Task | None, home_lat_deg: float, home_lon_deg: float, home_alt_m: float,
                  can_loiter: bool = True):

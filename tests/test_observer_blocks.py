@@ -240,7 +240,7 @@ def test_real_time_pacing_sleeps_per_block(monkeypatch):
     assert result.outcome.status == "completed" and max(sizes) > 100  # fused blocks, paced
     dt = config.control_dt_s
     for k0, n, wall_s in pace.calls:
-        # handed over after the block is flown, before its sleep: after the previous block's end time,
-        # and not later than this block's end time by more than the tolerance
-        assert k0 * dt - 1e-3 <= wall_s <= (k0 + n) * dt + TOLERANCE_S
+        # handed over after the block's end time (this clock starts at `on_start`, a little before the
+        # loop's: it reads no less), and not later than it by more than the tolerance
+        assert (k0 + n) * dt <= wall_s <= (k0 + n) * dt + TOLERANCE_S
     assert config.duration_s <= result.wall_s <= config.duration_s + TOLERANCE_S

@@ -30,7 +30,7 @@ from cosim.config import FlightConfig
 from cosim.environment.gust import CosineGust
 from cosim.fleet import fly_fleet
 from cosim.flight import fly
-from cosim.recorder import Recorder
+from cosim.precompile import Retune
 from cosim.studies.paper_tables import study_campaign
 
 gust = CosineGust()  # at 10 s: longer flights than the background's, their gusts later
@@ -39,7 +39,7 @@ for config in (FlightConfig(duration_s=12.0, gust=gust), FlightConfig(duration_s
                FlightConfig(duration_s=12.0, gust=gust, manoeuvre="loiter"),
                FlightConfig(plant="paper", duration_s=12.0, gust=gust)):
     fly(config)
-    fly(dataclasses.replace(config, duration_s=3.0), [Recorder()])
+    fly(dataclasses.replace(config, duration_s=3.0), [Retune()])
 study = cases.flights(study_campaign(2, 0, 1000.0, 2000.0))  # cosim paper's table rows, each one fleet
 for label in sorted({f.controller for f in study}):
     fly_fleet([f.config for f in study if f.controller == label])
