@@ -13,7 +13,7 @@ from cosim.environment.noise import BLOCK_TICKS
 from cosim.flight import build_loop, fly
 from cosim.observer import Tick
 from cosim.plants import fdm_native
-from idle_observer import Idle, tick_by_tick
+from idle_observer import Idle, block_sizes, tick_by_tick
 
 # 4.5 s: the gust's ticks (from 0.5 s to about 1.7 s) fly tick by tick between blocks on the paper plant (in a
 # block of their own on JSBSim, whose 2.5 s flight also flies calm blocks after the gust), and the noise draws a
@@ -41,14 +41,7 @@ def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config, monkeypatch):
     for observers in ([], [Idle()]):  # whoever watches
         loop, recorder = build_loop(config, observers)
         assert FusedFlight.for_loop(loop, Tick(), recorder) is not None
-    blocks, fly_block = [], FusedFlight.fly
-
-    def spy(fused, k, end):
-        flown, suspect = fly_block(fused, k, end)
-        blocks.append(flown)
-        return flown, suspect
-
-    monkeypatch.setattr(FusedFlight, "fly", spy)
+    blocks = block_sizes(monkeypatch)
     ticks = []
     fast = fly(config, progress=ticks.append)
     with monkeypatch.context() as patched:

@@ -13,17 +13,16 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
-from cosim.blocks import FusedFlight
 from cosim.config import FlightConfig
 from cosim.environment.gust import CosineGust
-from cosim.flight import build_loop, fly
+from cosim.flight import fly
 from cosim.observer import GUIDANCE_SLOTS, TICK_SLICES, TICK_WIDTH
 from cosim.sinks.mavlink_sink import STREAM_RATES_HZ, MavlinkSink
 from cosim.sinks.rerun_blueprint import ERRORS_PATH, OUTPUT_PATHS, TIMELINE
 from cosim.sinks.rerun_sink import RerunSink
 from cosim.sinks.rerun_target import RerunTarget
 from cosim.tick_ops import BLOCK_TICKS
-from idle_observer import Idle, tick_by_tick
+from idle_observer import block_sizes, tick_by_tick
 from test_mavlink_sink import GroundStation
 
 HOLD = FlightConfig(duration_s=0.8, gust=CosineGust(start_s=0.2, length_m=4.0))
@@ -38,19 +37,6 @@ def closed_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
         probe.bind(("127.0.0.1", 0))
         return probe.getsockname()[1]
-
-
-def block_sizes(monkeypatch) -> list[int]:
-    """The ticks of each fused block flown from now on (`FusedFlight.fly` spied on)."""
-    sizes, fly_block = [], FusedFlight.fly
-
-    def spy(fused, k, end):
-        flown, suspect = fly_block(fused, k, end)
-        sizes.append(flown)
-        return flown, suspect
-
-    monkeypatch.setattr(FusedFlight, "fly", spy)
-    return sizes
 
 
 def assert_same_trace(a, b) -> None:
