@@ -9,6 +9,7 @@ served).
 
 from __future__ import annotations
 
+import sys
 from typing import Sequence
 
 import numpy as np
@@ -68,7 +69,7 @@ class Deliveries:
     def bound(self, k: int) -> int:
         """The end (exclusive) that a block from tick `k` may reach: one past the first tick >= k at which
         a cadence falls (a large number when no observer has one)."""
-        return min((-(-k // c) * c + 1 for c in self._cadences), default=np.iinfo(np.int64).max)
+        return min((-(-k // c) * c + 1 for c in self._cadences), default=sys.maxsize)
 
     def after_step(self) -> None:
         """Hand each observer the rows now due to it: all new ones (no cadence), else those through the last
