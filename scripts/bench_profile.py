@@ -3,8 +3,8 @@
 The flight is flown with each component of its `cosim.bridge.Loop` wrapped in place by a wall-clock timer
 (`time.perf_counter`), the timers' own cost per call subtracted (inside the timed calls from each component,
 in all from the flight's total); a plain flight flown just before gives its total for comparison (on a
-shared machine the two differ by what the load did in between). With only the recorder
-watching the paper's law, the loop fuses its ticks (`cosim.blocks`), so the calls that stand in for
+shared machine the two differ by what the load did in between). With the paper's law the loop
+fuses its ticks (`cosim.blocks`), so the calls that stand in for
 several components are timed as components of their own (on JSBSim the script reaches into the adapter's
 own getters, setters and step to time them). "bridge glue" is the
 flight's total minus the components: the loop's own Python and numpy work. Case b1
