@@ -41,7 +41,11 @@ class Recording:
 
 class Recorder:
     """An observer that keeps the whole trace in memory: each tick is one row copy of `Tick.data` into a
-    preallocated array (0.5 kB per tick), plus its saturation flags. The channels are views of that array."""
+    preallocated array (0.5 kB per tick), plus its saturation flags. The channels are views of that array.
+
+    The flight's recorder is the store of its rows (`cosim.deliveries`): the fused blocks write them through
+    `arrays`, the tick-by-tick loop through `on_tick`, every tick, and the other observers are handed views of
+    them; it is handed no blocks itself."""
 
     def __init__(self):
         self.recording: Recording | None = None

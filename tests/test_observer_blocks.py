@@ -64,7 +64,11 @@ class Blocks:
         pass
 
 
-@pytest.mark.parametrize("config", [HOLD, PAPER], ids=["hold", "paper"])
+DIVERGING = dataclasses.replace(PAPER, duration_s=2.0, control_rate_hz=100.0)
+"""100 Hz is below the paper gains' stability limit on this plant: it blows up (MAVLink's cadence: 2 ticks)."""
+
+
+@pytest.mark.parametrize("config", [HOLD, PAPER, DIVERGING], ids=["hold", "paper", "diverging"])
 def test_rerun_and_mavlink_leave_the_recorder_only_trace_bit_for_bit(config, tmp_path, monkeypatch):
     alone = fly(config)
     sizes = block_sizes(monkeypatch)
@@ -72,8 +76,11 @@ def test_rerun_and_mavlink_leave_the_recorder_only_trace_bit_for_bit(config, tmp
     watched = fly(config, [RerunSink(RerunTarget("save", path=tmp_path / "f.rrd")),
                            MavlinkSink(f"udpout:127.0.0.1:{closed_udp_port()}"), seen])
     assert_same_trace(watched, alone)
-    # fused in blocks that end on MAVLink's 20-tick cadence (on JSBSim the outer loop's ticks fall on it too)
-    assert max(sizes) == (20 if config.plant == "paper" else 19) and sum(sizes) > config.n_ticks * 0.6
+    # fused in blocks that end on MAVLink's cadence (on JSBSim the outer loop's ticks fall on it too)
+    if config is DIVERGING:
+        assert watched.outcome.status == "diverged" and max(sizes) == 2
+    else:
+        assert max(sizes) == (20 if config.plant == "paper" else 19) and sum(sizes) > config.n_ticks * 0.6
     # the no-cadence observer was handed every row once, in order, as read-only views
     assert [k0 for k0, _, _ in seen.calls] == np.cumsum([0] + [len(r) for _, r, _ in seen.calls[:-1]]).tolist()
     assert not any(writable for _, _, writable in seen.calls)
