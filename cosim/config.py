@@ -35,7 +35,7 @@ from controller import RiseGains
 from controller.outer_loop import MANOEUVRES, min_loiter_radius_m
 from cosim import paper_data
 from cosim.aircraft import check_aircraft
-from cosim.environment.gust import DIRECTIONS_NED, CosineGust
+from cosim.environment.gust import DIRECTIONS_NED, MAX_MAGNITUDE_MPS, CosineGust
 from cosim.environment.turbulence import TURBULENCE_LEVELS
 from cosim.errors import SettingError
 
@@ -53,6 +53,39 @@ DEFAULT_AIRSPEED_FILTER_RPS = 2.0
 """ArduPilot TECS's default crossover for its airspeed complementary filter."""
 PAPER_SNR_DB = (math.inf, 20.0, math.inf, math.inf)
 """20 dB on velocity, no noise on the rates (Section 5); slots `[q, v, p, r]`."""
+SNR_FLOOR_DB = -60.0
+"""The lowest SNR a channel may have (dB): noise of 1000 times the signal's RMS, far past any sensor; below it
+the noise formula (`cosim.environment.noise`: variance = power * 10^(-snr/10)) runs off to infinity
+(-inf, or -1e308, whose 10^(1e307) overflows) long before it means anything."""
+MAX_TICKS = 2**53
+"""The most controller ticks a flight may have: past 2^53 the tick counter as a float64 (t_s = k * dt)
+no longer tells tick k from tick k + 1."""
+
+
+def snr_problem(snr_db) -> str:
+    """Why `snr_db` (dB) is not an SNR a channel may have, or '' if it is one: a number of at least
+    `SNR_FLOOR_DB`, or +inf (no noise)."""
+    if isinstance(snr_db, bool) or not isinstance(snr_db, (int, float, np.floating)) or not snr_db >= SNR_FLOOR_DB:
+        return f"must be at least {SNR_FLOOR_DB:g} dB (noise 1000 times the signal's RMS) or inf (no noise)"
+    return ""
+
+
+def check_gust_magnitude_mps(setting: str, magnitude_mps: float) -> None:
+    """A `SettingError` on `setting` unless 0 < `magnitude_mps` < `MAX_MAGNITUDE_MPS` (why: its docstring)."""
+    if not (math.isfinite(magnitude_mps) and 0 < magnitude_mps < MAX_MAGNITUDE_MPS):
+        raise SettingError(setting, f"must lie in (0, {MAX_MAGNITUDE_MPS:g}) m/s, below the trim airspeed (a gust "
+                                    f"as fast as the aircraft flies leaves neither aero model meaning anything), "
+                                    f"got {magnitude_mps}")
+
+
+def check_gust_start_s(setting: str, start_s: float, duration_s: float) -> None:
+    """A `SettingError` on `setting` unless 0 <= `start_s` < `duration_s`: a gust that starts at or after the
+    flight's end never blows."""
+    if not (math.isfinite(start_s) and start_s >= 0):
+        raise SettingError(setting, f"must be >= 0, got {start_s}")
+    if start_s >= duration_s:
+        raise SettingError(setting, f"({start_s:g} s) must come before the flight's end ({duration_s:g} s): a gust "
+                                    f"that starts later never blows")
 
 
 def rate_ratio(control_rate_hz: float, fdm_rate_hz: float) -> int:
@@ -115,13 +148,20 @@ class FlightConfig:
                 raise SettingError("turbulence", "needs the jsbsim plant (the paper's plant has only the 1-cos gust)")
         _positive("duration_s", self.duration_s)
         object.__setattr__(self, "ratio", rate_ratio(self.control_rate_hz, self.fdm_rate_hz))
+        ticks = self.duration_s * self.control_rate_hz
+        if not ticks < MAX_TICKS:
+            raise SettingError("duration_s", f"({self.duration_s:g} s) at {self.control_rate_hz:g} Hz is {ticks:.3g} "
+                                             f"ticks, more than the 2^53 a flight can count")
         if self.n_ticks < 1:
             raise SettingError("duration_s", f"({self.duration_s} s) is shorter than one controller tick")
         if not (math.isfinite(self.speed) and self.speed >= 0):
             raise SettingError("speed", f"must be 0 (as fast as possible) or a positive factor, got {self.speed}")
         _seed("seed", self.seed)
-        if len(self.snr_db) != 4 or any(math.isnan(snr) for snr in self.snr_db):
-            raise SettingError("snr_db", "needs 4 SNRs [q, v, p, r], each a number of dB or inf (no noise)")
+        if len(self.snr_db) != 4:
+            raise SettingError("snr_db", f"needs 4 SNRs [q, v, p, r], got {len(self.snr_db)}")
+        for symbol, snr in zip("qvpr", self.snr_db):
+            if snr_problem(snr):
+                raise SettingError("snr_db", f"{symbol}={snr} {snr_problem(snr)}")
         if len(self.x0) != 8 or not all(math.isfinite(v) for v in self.x0):
             raise SettingError("x0", "needs 8 finite numbers [v, alpha, q, theta, beta, p, r, phi]")
         if not (math.isfinite(self.window_s) and 0 < self.window_s <= self.duration_s):
@@ -155,10 +195,11 @@ class FlightConfig:
             raise SettingError("airspeed_filter_rps", f"must be a crossover >= 0 rad/s (0 is off), got {omega}")
 
     def _check_gust(self, gust: CosineGust) -> None:
-        _positive("gust.magnitude_mps", gust.magnitude_mps)
+        """The bounds of `cosim.environment.gust`: magnitude below the trim airspeed, a positive length, a
+        start from 0 to before the flight's end (a gust that starts at or after it never blows)."""
+        check_gust_magnitude_mps("gust.magnitude_mps", gust.magnitude_mps)
         _positive("gust.length_m", gust.length_m)
-        if not (math.isfinite(gust.start_s) and gust.start_s >= 0):
-            raise SettingError("gust.start_s", f"must be >= 0, got {gust.start_s}")
+        check_gust_start_s("gust.start_s", gust.start_s, self.duration_s)
         _choice("gust.direction", gust.direction, tuple(DIRECTIONS_NED))
         if self.plant == "paper" and gust.direction not in ("down", "up"):
             raise SettingError("gust.direction", "must be down or up on the paper's plant (it has no other gust channel)")

@@ -8,10 +8,12 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
 
+from cosim.errors import SettingError
 from cosim.observer import TICK_FIELDS, TICK_SLICES, TICK_WIDTH, Outcome, RunInfo, Tick
 
 CHANNELS = (
@@ -41,7 +43,8 @@ class Recording:
 
 class Recorder:
     """An observer that keeps the whole trace in memory: each tick is one row copy of `Tick.data` into a
-    preallocated array (0.5 kB per tick), plus its saturation flags. The channels are views of that array."""
+    preallocated array (`RECORDING_BYTES_PER_TICK`), plus its saturation flags. The channels are views of that
+    array."""
 
     def __init__(self):
         self.recording: Recording | None = None
@@ -75,3 +78,54 @@ class Recorder:
                 sl = TICK_SLICES[name]
                 channels[name] = rows[:, sl] if _WIDTH[name] else rows[:, sl.start]
         self.recording = Recording(channels, outcome=outcome, run=self._run)
+
+
+RECORDING_BYTES_PER_TICK = TICK_WIDTH * np.dtype(np.float64).itemsize + 4 * np.dtype(bool).itemsize
+"""What a `Recorder` holds per tick: one float64 row of `Tick.data` and four saturation flags (bytes)."""
+MEMORY_SHARE = 0.5
+"""The share of the available memory a recording may fill: the other half is for what works beside it (the
+summary's and the plots' copies of channels, JSBSim, the compiled kernels)."""
+
+
+def recording_bytes(n_ticks: int) -> int:
+    """The bytes of the in-memory recording of `n_ticks` ticks."""
+    return n_ticks * RECORDING_BYTES_PER_TICK
+
+
+def available_memory_bytes() -> int | None:
+    """The memory available to a new allocation now: `MemAvailable` of /proc/meminfo (Linux, which counts the
+    caches that can be dropped), else the free physical pages (`os.sysconf`), else None (unknown)."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024  # the file says kB, and means KiB
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def check_recording_fits(n_ticks: int, available_bytes: int | None = None) -> None:
+    """A `SettingError` on 'duration_s' when the recording of `n_ticks` ticks would fill more than
+    `MEMORY_SHARE` of the memory available (`available_bytes`, by default `available_memory_bytes()`; unknown:
+    no check), with the estimate, so a flight that cannot be kept is refused before anything runs rather
+    than ending in a MemoryError.
+
+    The rule is the recording's place: it is in memory today. Once recordings stream to disk, this check
+    becomes the same estimate against the free space of the disk they go to (`shutil.disk_usage`)."""
+    available = available_memory_bytes() if available_bytes is None else available_bytes
+    needed = recording_bytes(n_ticks)
+    if available is not None and needed > MEMORY_SHARE * available:
+        raise SettingError("duration_s", f"needs a recording of {n_ticks:.3g} ticks x {RECORDING_BYTES_PER_TICK} B "
+                                         f"= {_size(needed)} in memory, more than {MEMORY_SHARE:.0%} of the {_size(available)} "
+                                         f"available: fly a shorter flight or at a lower controller rate")
+
+
+def _size(n_bytes: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if n_bytes < 1000 or unit == "PB":
+            return f"{n_bytes:.3g} {unit}"
+        n_bytes /= 1000

@@ -8,13 +8,15 @@ import math
 
 import numpy as np
 import pytest
+from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink2
 
 from controller.outer_loop import MANOEUVRES
 from cosim.config import FlightConfig
 from cosim.flight import fly
 from cosim.geodesy import LocalFrame
-from cosim.observer import GUIDANCE_SLOTS
+from cosim.observer import GUIDANCE_SLOTS, Tick
+from cosim.sinks.mavlink_guidance import heartbeat
 from cosim.sinks.mavlink_sink import MavlinkSink
 from cosim.tasks import TaskRequests
 from test_mavlink_sink import GroundStation
@@ -116,9 +118,29 @@ def test_each_refusal_says_why(flight):
 
 def test_heartbeat_names_the_manoeuvre(flight):
     _, station, _ = flight
-    modes = [m.custom_mode for m in station.of_type("HEARTBEAT")]
-    assert modes[:2] == [1, 1] and modes[-1] == 2  # 1 Hz: hold at 0 s and 1 s, loiter from 3 s
-    assert all(m.base_mode & mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED for m in station.of_type("HEARTBEAT"))
+    # pymavlink's own mode mapping (what MAVProxy shows): ArduPlane's names for a fixed wing
+    modes = [mavutil.mode_string_v10(m) for m in station.of_type("HEARTBEAT")]
+    # 1 Hz: the hold at 0, 1 and 2 s (asked during tick 2000, the loiter is flown from the next), then the
+    # loiter the station asked for
+    assert modes == ["CRUISE"] * 3 + ["GUIDED"] * 5
+    assert all(m.autopilot == mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA for m in station.of_type("HEARTBEAT"))
+
+
+@pytest.mark.parametrize("manoeuvre, guided, name", [
+    ("paper", False, "ACRO"), ("hold", False, "CRUISE"), ("loiter", False, "LOITER"), ("loiter", True, "GUIDED"),
+    ("paper", True, "ACRO"), ("hold", True, "CRUISE"),  # an accepted reposition names only the loiter it flies
+])
+def test_each_manoeuvre_has_its_arduplane_name_on_the_wire(manoeuvre, guided, name):
+    tick = Tick()
+    tick.guidance[GUIDANCE_SLOTS["manoeuvre"]] = MANOEUVRES.index(manoeuvre)
+    codec = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    (decoded,) = mavlink2.MAVLink(None).parse_buffer(heartbeat(codec, tick, guided).pack(codec))
+    assert mavutil.mode_string_v10(decoded) == name
+    # QGroundControl names a mode by ArduPilot's table only when the autopilot says ArduPilot
+    assert decoded.autopilot == mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA
+    assert decoded.base_mode & mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    table = mavutil.mode_mapping_bynumber(mavlink2.MAV_TYPE_FIXED_WING)
+    assert table[decoded.custom_mode] == name
 
 
 def test_nav_controller_output_carries_the_outer_loop_at_10_hz(flight):

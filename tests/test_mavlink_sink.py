@@ -200,10 +200,10 @@ def test_every_stream_arrives_at_its_documented_rate(gcs, gains):
     assert gcs.first_bytes == {0xFD}  # every datagram is a MAVLink 2 packet
 
 
-def test_heartbeat_says_fixed_wing_generic_active(driver):
+def test_heartbeat_says_fixed_wing_arduplane_active(driver):
     (heartbeat, *_) = driver.gcs.of_type("HEARTBEAT")
     assert (heartbeat.type, heartbeat.autopilot, heartbeat.system_status) == (
-        mavlink2.MAV_TYPE_FIXED_WING, mavlink2.MAV_AUTOPILOT_GENERIC, mavlink2.MAV_STATE_ACTIVE)
+        mavlink2.MAV_TYPE_FIXED_WING, mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA, mavlink2.MAV_STATE_ACTIVE)
     assert (heartbeat.get_srcSystem(), heartbeat.get_srcComponent()) == (1, 1)
 
 

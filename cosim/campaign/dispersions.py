@@ -7,7 +7,8 @@ Forms:
 - `{ grid = [a, b, ...] }` (the points listed) or `{ grid = [min, max], count = N }` (N evenly spaced points,
   both ends included): the cases walk the full factorial of every grid input (`cosim.campaign.cases`).
 
-Kinds of value: `number` (finite), `snr` (dB: a number, or inf / "inf" for no noise), `name` (one of a set of
+Kinds of value: `number` (finite), `snr` (dB: a number of at least `cosim.config.SNR_FLOOR_DB`, or inf / "inf"
+for no noise), `name` (one of a set of
 words), `seed` (a whole number in [0, 2^31): JSBSim keeps its seed in a C int). A bad value raises a
 `SettingError` naming the input; the campaign loader adds the file.
 """
@@ -21,6 +22,7 @@ from typing import Union
 
 import numpy as np
 
+from cosim.config import snr_problem
 from cosim.errors import SettingError
 
 SEED_LIMIT = 2**31
@@ -77,9 +79,10 @@ class Kind:
             return value
         if self.kind == "snr" and isinstance(value, str) and value.strip().lower() in ("inf", "+inf"):
             return math.inf
+        if self.kind == "snr" and snr_problem(value):
+            raise SettingError(key, f"{snr_problem(value)}; got {value!r}")
         if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
-            what = "a number of dB, or inf (no noise)" if self.kind == "snr" else "a number"
-            raise SettingError(key, f"must be {what}; got {value!r}")
+            raise SettingError(key, f"must be a number; got {value!r}")
         if self.kind == "number" and not math.isfinite(value):
             raise SettingError(key, f"must be a finite number, got {value!r}")
         return float(value)
@@ -138,6 +141,18 @@ def _grid(key: str, values: list, count, kind: Kind) -> Grid:
     if low > high:
         raise SettingError(f"{key}.grid", f"has min {low:g} > max {high:g}")
     return Grid(tuple(np.linspace(low, high, count).tolist()))
+
+
+def reach(dispersion: Dispersion) -> tuple:
+    """The values that bound what `dispersion` gives: a fixed value, every point of a list or a grid, a
+    uniform's ends, a normal's mean (its draws can fall anywhere, so they are checked case by case)."""
+    if isinstance(dispersion, Fixed):
+        return (dispersion.value,)
+    if isinstance(dispersion, (Choice, Grid)):
+        return dispersion.values
+    if isinstance(dispersion, Uniform):
+        return (dispersion.low, dispersion.high)
+    return (dispersion.mean,)
 
 
 def draw(dispersion: Dispersion, rng: np.random.Generator) -> object:

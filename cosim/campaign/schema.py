@@ -19,6 +19,9 @@ turns it on, the rest then default to the paper's gust at t = 10 s), no turbulen
 the trim state, no wind, the nominal airframe. `wind.from_deg` is where the wind blows from (0 = north,
 90 = east); `airframe.cg_*_m` is the CG offset in body axes (x forward, y right, z down).
 
+A file must set something (a key with a value): an empty one, or one of comments or empty tables only, is
+refused, with what a campaign needs.
+
 Errors are `CampaignError`s, one line naming the file and the key; an unknown key gets the closest known one.
 """
 
@@ -35,7 +38,7 @@ from pathlib import Path
 from controller import RiseGains
 from controller.outer_loop import MANOEUVRES
 from cosim import config as cfg
-from cosim.campaign.dispersions import Dispersion, Grid, Kind, parse
+from cosim.campaign.dispersions import Dispersion, Grid, Kind, parse, reach
 from cosim.environment.gust import DIRECTIONS_NED
 from cosim.environment.turbulence import TURBULENCE_LEVELS
 from cosim.errors import SettingError, UsageError
@@ -159,10 +162,24 @@ def from_text(text: str, source: Path, overrides: dict) -> Campaign:
     except tomllib.TOMLDecodeError as exc:
         raise CampaignError(source, "TOML", f"does not parse: {exc}")
     raw.update(overrides)
+    if _sets_nothing(raw):
+        raise CampaignError(source, "file", "sets nothing: a campaign needs at least one setting, such as the "
+                                            "inputs it varies ([dispersions.gust] magnitude_mps = { uniform = [2.0, "
+                                            "15.0] }), its number of cases (cases = 10) or a [[controllers]] entry")
     try:
         return _campaign(raw, source, text, dict(overrides))
     except SettingError as exc:
         raise CampaignError(source, exc.setting, exc.problem)
+
+
+def _sets_nothing(value) -> bool:
+    """Whether a TOML value holds no setting: a table of tables that hold none (an empty file, one of
+    comments, a bare `[dispersions]`), or a non-empty array of such tables (a bare `[[controllers]]`)."""
+    if isinstance(value, dict):
+        return all(_sets_nothing(v) for v in value.values())
+    if isinstance(value, list):
+        return bool(value) and all(isinstance(v, dict) and _sets_nothing(v) for v in value)
+    return False
 
 
 def _unknown(key: str, known) -> SettingError:
@@ -193,6 +210,7 @@ def _campaign(raw: dict, source: Path, text: str, overrides: dict) -> Campaign:
     top["seed"] = _whole("seed", top["seed"], 0, 2**63 - 1)
     top["chunk_size"] = _whole("chunk_size", top["chunk_size"], 1, 10_000)
     dispersions = _dispersions(top["dispersions"])
+    _check_gust_ranges(dispersions, top["duration_s"])
     controllers = _controllers(top["controllers"])
     grid = math.prod(len(d.values) for d in dispersions.values() if isinstance(d, Grid))
     cases = grid if top["cases"] is None else _whole("cases", top["cases"], 1, 10_000_000)
@@ -232,6 +250,17 @@ def _dispersions(raw) -> dict[str, Dispersion]:
             key = f"{group}.{name}"
             found[key] = parse(f"dispersions.{key}", spec, INPUTS[key])
     return {key: found[key] for key in INPUTS if key in found}
+
+
+def _check_gust_ranges(dispersions: dict[str, Dispersion], duration_s: float) -> None:
+    """The gust's bounds (`cosim.config`) on every value its dispersions reach (`dispersions.reach`), so a range
+    that crosses one is refused whatever the cases draw; a normal's draws are checked case by case."""
+    checks = {"gust.magnitude_mps": cfg.check_gust_magnitude_mps,
+              "gust.start_s": lambda key, value: cfg.check_gust_start_s(key, value, duration_s)}
+    for key, check in checks.items():
+        if key in dispersions:
+            for value in reach(dispersions[key]):
+                check(f"dispersions.{key}", value)
 
 
 def _controllers(raw) -> tuple[ControllerSpec, ...]:

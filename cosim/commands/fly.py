@@ -5,7 +5,8 @@ Manoeuvres (`--manoeuvre`): `hold` (the default on JSBSim: the paper's excitatio
 (the paper's open-loop u_m of Eq. 43, the default on `--plant paper`). See `cosim.config` for the options
 beside the paper's law (`--excitation`, `--anti-windup`, `--airspeed-filter-rps`).
 
-Order of events: the settings and every output path (`--json`, `--plots`, `--rerun save=PATH` or the
+Order of events: the settings (a flight whose recording would not fit in memory included, see
+`cosim.recorder.check_recording_fits`) and every output path (`--json`, `--plots`, `--rerun save=PATH` or the
 default `flight.rrd`, the ports of `--rerun serve`) are checked first, then the rerun viewer is opened
 (its start-up is not counted in the real-time figure), then the aircraft is loaded and trimmed and the
 flight flown. A Ctrl-C during start-up stops with one line (exit 1); during the flight it ends the run and
@@ -34,7 +35,7 @@ from controller.outer_loop import MANOEUVRES
 from cosim import config as cfg
 from cosim import paper_data
 from cosim.commands.outputs import Outputs, check_file, check_folder
-from cosim.environment.gust import DIRECTIONS_NED, GUST_START_S, CosineGust
+from cosim.environment.gust import DIRECTIONS_NED, GUST_START_S, MAX_MAGNITUDE_MPS, CosineGust
 from cosim.environment.turbulence import TURBULENCE_LEVELS
 from cosim.errors import SimulationError, UsageError
 from cosim.sinks.mavlink_device import DEFAULT_URL as DEFAULT_MAVLINK_URL
@@ -63,12 +64,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         f"on jsbsim, off on paper)")
     p.add_argument("--controller", default="rise-adaptive", help="|".join(cfg.CONTROLLERS) + " (default rise-adaptive)")
     p.add_argument("--self-tune", action="store_true", help="self-tuning K and beta, Eqs. (37)-(38)")
-    p.add_argument("--gust", action="store_true", help="the paper's 1-cos gust (Eq. 42)")
-    p.add_argument("--gust-magnitude-mps", type=float, default=paper_data.GUST_U_DS_MPS, help="U_ds (%(default)g)")
-    p.add_argument("--gust-length-m", type=float, default=paper_data.GUST_H_M,
-                   help="H, the distance to the peak (%(default)g)")
-    p.add_argument("--gust-start-s", type=float, default=GUST_START_S, help="sim time it starts (%(default)g)")
-    p.add_argument("--gust-direction", default="down", help="|".join(DIRECTIONS_NED) + " (air motion)")
+    p.add_argument("--gust", action="store_true", help="the paper's 1-cos gust (Eq. 42); the --gust-* flags "
+                                                         "shape it and need it")
+    # the --gust-* flags default to None, so that one given without --gust is seen (and refused)
+    p.add_argument("--gust-magnitude-mps", type=float, default=None, metavar="U",
+                   help=f"U_ds ({paper_data.GUST_U_DS_MPS:g}; below the trim airspeed, {MAX_MAGNITUDE_MPS:g} m/s: "
+                        f"a gust as fast as the aircraft leaves neither aero model meaning anything)")
+    p.add_argument("--gust-length-m", type=float, default=None, metavar="H",
+                   help=f"H, the distance to the peak ({paper_data.GUST_H_M:g})")
+    p.add_argument("--gust-start-s", type=float, default=None, metavar="S",
+                   help=f"sim time it starts ({GUST_START_S:g}; before the flight's end)")
+    p.add_argument("--gust-direction", default=None, help="|".join(DIRECTIONS_NED) + " (air motion; down)")
     p.add_argument("--turbulence", default=None, help="|".join(TURBULENCE_LEVELS) + " (JSBSim Milspec/Tustin)")
     p.add_argument("--snr-db", action="append", default=[], metavar="CH=DB",
                    help=f"noise SNR on channel {'|'.join(OUTPUT_SYMBOLS)}, e.g. v=20 (default) or q=30; inf turns it off")
@@ -100,9 +106,7 @@ def parse_snr(items: list[str]) -> tuple[float, ...]:
         except ValueError:
             raise UsageError(f"--snr-db takes CH=DB with CH one of {', '.join(OUTPUT_SYMBOLS)} and DB a number "
                              f"or inf; got {item!r}")
-        if math.isnan(snr[slot]):
-            raise UsageError(f"--snr-db {item}: an SNR must be a number of dB or inf, not NaN")
-    return tuple(snr)
+    return tuple(snr)  # the values are checked by `FlightConfig` (`cosim.config.snr_problem`)
 
 
 def parse_switch(flag: str, value: str | None) -> bool | None:
@@ -117,8 +121,7 @@ def parse_switch(flag: str, value: str | None) -> bool | None:
 def config_from_args(args) -> cfg.FlightConfig:
     if args.from_case is not None:
         return _case_config(args)
-    gust = CosineGust(args.gust_magnitude_mps, args.gust_length_m, args.gust_start_s,
-                      args.gust_direction) if args.gust else None
+    gust = gust_from_args(args)
     base = cfg.FlightConfig()
     return cfg.FlightConfig(
         plant=args.plant, aircraft=args.aircraft, duration_s=args.duration_s,
@@ -129,6 +132,19 @@ def config_from_args(args) -> cfg.FlightConfig:
         excitation=parse_switch("--excitation", args.excitation), loiter_radius_m=args.loiter_radius_m,
         anti_windup=parse_switch("--anti-windup", args.anti_windup), airspeed_filter_rps=args.airspeed_filter_rps,
     )
+
+
+def gust_from_args(args) -> CosineGust | None:
+    """The gust of `--gust` and its `--gust-*` flags (the unset ones the paper's); a `UsageError` naming
+    `--gust` when one of them is given without it (it would shape no gust and be ignored)."""
+    shape = {dest[len("gust_"):]: value for dest, value in vars(args).items()
+             if dest.startswith("gust_") and value is not None}
+    if not args.gust:
+        if shape:
+            flag = "--" + ("gust_" + next(iter(shape))).replace("_", "-")
+            raise UsageError(f"{flag} shapes the gust of --gust: add --gust, or drop {flag}")
+        return None
+    return CosineGust(**shape)
 
 
 FLIGHT_FLAGS = ("plant", "aircraft", "duration_s", "control_rate_hz", "fdm_rate_hz", "manoeuvre", "excitation",
@@ -198,10 +214,12 @@ def run(args) -> int:
     from cosim import precompile
     from cosim.analysis.metrics import format_summary, summarize
     from cosim.compiled import first_compile_announced
+    from cosim.recorder import check_recording_fits
     from cosim.sinks.mavlink_signing import load_key
     from cosim.sinks.mavlink_sink import MavlinkSink, parse_mavlink_url
 
     config = config_from_args(args)
+    check_recording_fits(config.n_ticks)
     target = rerun_target_of(args)
     mavlink_url = parse_mavlink_url(args.mavlink)  # checked here, before anything flies
     if args.mavlink_key is not None and mavlink_url is None:

@@ -6,6 +6,9 @@ U_ds = 10.12 m/s, H = 15.24 m. The paper does not say when the gust starts; this
 t = 10 s (`GUST_START_S`), after the initial transient and two seconds before the steady-state window
 of a 30 s run could begin, and keeps that fixed.
 
+Bounds (`cosim.config` checks them): the magnitude lies in (0, `MAX_MAGNITUDE_MPS`), below the trim airspeed;
+the gradient distance is positive; the start lies in [0, the flight's end).
+
 This module defines the gust (`CosineGust`); `cosim.environment.gust_tracker` flies through it.
 """
 
@@ -18,6 +21,13 @@ import numpy as np
 from cosim import paper_data
 
 GUST_START_S = 10.0
+MAX_MAGNITUDE_MPS = paper_data.V0_MPS
+"""The gust's magnitude must lie below the trim airspeed (25 m/s), so that the air still flows over the wing
+from the front at the gust's peak: a tail gust of the trim airspeed leaves the wing no airspeed at all, and
+a vertical one turns the relative wind by 45 deg, beyond both the stand-in's lift curve (+-0.35 rad, 20 deg)
+and the small-angle gust of the paper's plant (Eq. 42 adds w / V0 to alpha). Fractions of it are flown
+on purpose (the paper's 10.12 m/s, a campaign's envelope up to 15 m/s); the trim airspeed is the edge past
+which neither model says anything."""
 
 DIRECTIONS_NED = {
     "down": (0.0, 0.0, 1.0),

@@ -1,8 +1,9 @@
 """The outer loop over MAVLink: the manoeuvre a ground station sees, and the repositions it may ask for.
 
-- HEARTBEAT `custom_mode` is the manoeuvre's index in `controller.outer_loop.MANOEUVRES` (0 paper,
-  1 hold, 2 loiter), with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED in `base_mode`; a STATUSTEXT names the
-  manoeuvre on the first tick and again whenever it changes.
+- HEARTBEAT: a fixed wing of autopilot MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED in
+  `base_mode`, and `custom_mode` the ArduPlane flight mode that flies the manoeuvre (`ARDUPLANE_MODES`), so a
+  ground station shows its name; a STATUSTEXT names the manoeuvre on the first tick and again whenever it
+  changes.
 - NAV_CONTROLLER_OUTPUT (when an outer loop flies): `nav_roll`, `nav_pitch` the commanded roll and pitch
   (deg), `nav_bearing` the heading (hold) or course (loiter) steered to, `target_bearing` the bearing to
   the loiter centre (deg, 0 in hold), `wp_dist` the distance to it (m), `alt_error` and `aspd_error` the
@@ -32,18 +33,52 @@ from cosim.tasks import TaskRequests
 _MANOEUVRE = GUIDANCE_SLOTS["manoeuvre"]
 _AMSL_FRAMES = (mavlink2.MAV_FRAME_GLOBAL, mavlink2.MAV_FRAME_GLOBAL_INT)
 _RELATIVE_FRAMES = (mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT, mavlink2.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
-MODE_FLAGS = mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+BASE_MODE = (mavlink2.MAV_MODE_FLAG_SAFETY_ARMED | mavlink2.MAV_MODE_FLAG_AUTO_ENABLED
+             | mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
+ARDUPLANE_MODES = {"paper": 4, "hold": 7, "loiter": 12}
+"""HEARTBEAT `custom_mode` of each manoeuvre: ACRO (4), CRUISE (7), LOITER (12), and GUIDED (`ARDUPLANE_GUIDED`)
+for a loiter a ground station moved.
+
+Which table: ArduPlane's flight modes, with MAV_AUTOPILOT_ARDUPILOTMEGA in the HEARTBEAT. Its source:
+ArduPlane's `Mode::Number` (ArduPlane/mode.h), which pymavlink ships as `mavutil.mode_mapping_apm` and
+QGroundControl's ArduPlane plugin names alike. Why: MAVProxy (pymavlink's `mode_string_v10`) names a fixed
+wing's `custom_mode` through this table whatever the autopilot (so the old 0, 1, 2 read MANUAL, CIRCLE,
+STABILIZE), QGroundControl does once the autopilot is ArduPilot (a generic one gets no name), and its modes
+fly what the manoeuvres fly: ACRO the inner rate loop alone (the paper's manoeuvre tracks its excitation on
+the rates), CRUISE a hold of heading, altitude and airspeed, LOITER a circle about a point, GUIDED the loiter
+about a point a ground station asked for (ArduPlane's answer to MAV_CMD_DO_REPOSITION).
+
+What a ground station may send about modes: nothing changes the manoeuvre but a reposition. SET_MODE is
+ignored and MAV_CMD_DO_SET_MODE answered UNSUPPORTED, so no `custom_mode` is ever taken from a ground station;
+the ArduPilot autopilot makes MAVProxy and QGroundControl ask for nothing the sink mishandles (parameters over
+MAVFTP get a NAK and come over the parameter protocol, AUTOPILOT_VERSION an UNSUPPORTED, REQUEST_DATA_STREAM
+is ignored as the streams run anyway; QGroundControl's go-to is MAV_CMD_DO_REPOSITION as COMMAND_INT, and
+it falls back to ArduPilot's guided mission item only on an UNSUPPORTED, which a reposition never gets)."""
+ARDUPLANE_GUIDED = 15
 
 
-def custom_mode(tick: Tick) -> int:
-    """HEARTBEAT's custom_mode: the index of the manoeuvre flown."""
-    return int(tick.guidance[_MANOEUVRE])
+def manoeuvre_of(tick: Tick) -> str:
+    """The name of the manoeuvre flown (`controller.outer_loop.MANOEUVRES`)."""
+    return MANOEUVRES[int(tick.guidance[_MANOEUVRE])]
+
+
+def custom_mode(tick: Tick, guided: bool = False) -> int:
+    """HEARTBEAT's custom_mode: the ArduPlane mode of the manoeuvre flown (`ARDUPLANE_MODES`); GUIDED for a
+    loiter when `guided` (a ground station's reposition was accepted)."""
+    name = manoeuvre_of(tick)
+    return ARDUPLANE_GUIDED if guided and name == "loiter" else ARDUPLANE_MODES[name]
+
+
+def heartbeat(codec, tick: Tick, guided: bool = False):
+    """The HEARTBEAT of a tick (module docstring): an armed, active fixed wing in the manoeuvre's mode."""
+    return codec.heartbeat_encode(mavlink2.MAV_TYPE_FIXED_WING, mavlink2.MAV_AUTOPILOT_ARDUPILOTMEGA, BASE_MODE,
+                                  custom_mode(tick, guided), mavlink2.MAV_STATE_ACTIVE)
 
 
 def manoeuvre_text(tick: Tick) -> str:
     """What the STATUSTEXT says of the manoeuvre flown (ASCII)."""
     g = Guidance._make(tick.guidance.tolist())
-    name = MANOEUVRES[int(g.manoeuvre)]
+    name = manoeuvre_of(tick)
     if name == "paper":
         return "manoeuvre: paper (the open-loop u_m of Eq. 43)"
     if name == "hold":
@@ -63,8 +98,9 @@ def nav_controller_output(codec, tick: Tick, clamp):
         g.radius_error_m)
 
 
-def reposition_handler(tasks: TaskRequests, home_alt_m: float, say):
-    """A `CommandTable` handler for MAV_CMD_DO_REPOSITION; `say(text)` sends a STATUSTEXT."""
+def reposition_handler(tasks: TaskRequests, home_alt_m: float, say, accepted=lambda: None):
+    """A `CommandTable` handler for MAV_CMD_DO_REPOSITION; `say(text)` sends a STATUSTEXT, `accepted()` is
+    called for each request that will be flown."""
 
     def handle(command: Command) -> int:
         lat, lon, alt = command.params[4], command.params[5], command.params[6]
@@ -79,6 +115,7 @@ def reposition_handler(tasks: TaskRequests, home_alt_m: float, say):
         if not record.accepted:
             say(f"reposition denied: {record.reason}")
             return mavlink2.MAV_RESULT_DENIED
+        accepted()
         say(f"reposition: loiter about {record.lat_deg:.6f} {record.lon_deg:.6f}")
         return mavlink2.MAV_RESULT_ACCEPTED
 

@@ -7,8 +7,8 @@ real time when the loop is paced to real time.
 
 | message             | rate   | content                                                                   |
 |---------------------|--------|---------------------------------------------------------------------------|
-| HEARTBEAT           | 1 Hz   | MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_GENERIC, MAV_STATE_ACTIVE, armed+auto, |
-|                     |        | custom_mode = the manoeuvre (`cosim.sinks.mavlink_guidance`)              |
+| HEARTBEAT           | 1 Hz   | MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_STATE_ACTIVE, armed |
+|                     |        | +auto, custom_mode = the manoeuvre's ArduPlane mode (`mavlink_guidance`)  |
 | SYS_STATUS          | 1 Hz   | `SENSORS` present, enabled, healthy; no geofence (present 0, health 1 =   |
 |                     |        | "no breach", so ground stations report none); battery unknown             |
 | HOME_POSITION       | 0.5 Hz | home: the ground point below the start (lat/lon 1e-7 deg, alt mm MSL),    |
@@ -69,12 +69,11 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink2
 
-from controller.outer_loop import MANOEUVRES
 from cosim.errors import UsageError
 from cosim.observer import GUIDANCE_SLOTS, Outcome, RunInfo, Tick
 from cosim.sinks.mavlink_commands import Command, CommandTable
 from cosim.sinks.mavlink_device import DEFAULT_URL, parse_device
-from cosim.sinks.mavlink_guidance import (MODE_FLAGS, custom_mode, manoeuvre_text, nav_controller_output,
+from cosim.sinks.mavlink_guidance import (heartbeat, manoeuvre_of, manoeuvre_text, nav_controller_output,
                                           reposition_handler)
 from cosim.sinks.mavlink_params import GainParams, ParamEntry
 from cosim.sinks.mavlink_signing import make_codecs
@@ -219,6 +218,7 @@ class MavlinkSink:
         self._run: RunInfo | None = None
         self._tick = Tick()
         self._said: tuple | None = None
+        self._guided = False
 
     # --- Observer -------------------------------------------------------------------------------
 
@@ -234,12 +234,17 @@ class MavlinkSink:
             (period_ticks(rate_hz, run.control_dt_s), self._senders[name]) for name, rate_hz in STREAM_RATES_HZ
             if outer or name != "NAV_CONTROLLER_OUTPUT"
         )
+        self._guided = False  # a reposition was accepted: the loiter is a ground station's (GUIDED)
         if run.tasks is not None:
             self.commands.register(mavlink2.MAV_CMD_DO_REPOSITION,
-                                   reposition_handler(run.tasks, run.home_alt_m, self._send_statustext))
+                                   reposition_handler(run.tasks, run.home_alt_m, self._send_statustext,
+                                                      self._guide))
         self._link = open_transport(self.device)
         self.peer = None if self.device.waits else self.device.peer_name
         self._tx, self._rx = make_codecs(self.system_id, self.component_id, self.key)
+
+    def _guide(self) -> None:
+        self._guided = True
 
     def on_tick(self, tick: Tick) -> None:
         self._tick = tick
@@ -275,19 +280,11 @@ class MavlinkSink:
             self.stats.sent += 1
 
     def _send_heartbeat(self, tick: Tick) -> None:
-        self._send(
-            self._tx.heartbeat_encode(
-                mavlink2.MAV_TYPE_FIXED_WING,
-                mavlink2.MAV_AUTOPILOT_GENERIC,
-                mavlink2.MAV_MODE_FLAG_SAFETY_ARMED | mavlink2.MAV_MODE_FLAG_AUTO_ENABLED | MODE_FLAGS,
-                custom_mode(tick),
-                mavlink2.MAV_STATE_ACTIVE,
-            )
-        )
+        self._send(heartbeat(self._tx, tick, self._guided))
 
     def _send_sys_status(self, tick: Tick) -> None:
         # Battery unknown: voltage UINT16_MAX, current -1, remaining -1. No geofence: absent, not breached.
-        flown = MANOEUVRES[custom_mode(tick)]
+        flown = manoeuvre_of(tick)
         sensors = SENSORS | {"paper": 0, "hold": OUTER_LOOP_SENSORS, "loiter": LOITER_SENSORS}[flown]
         health = sensors | mavlink2.MAV_SYS_STATUS_GEOFENCE
         self._send(self._tx.sys_status_encode(sensors, sensors, health, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0))
