@@ -92,8 +92,8 @@ q = 0.05
     ("durration_s = 3.0\n", "durration_s is not a known key (did you mean 'duration_s'?)"),
     ("[dispersions.gust]\nlength_m = { uniform = [60.0, 5.0] }\n", "dispersions.gust.length_m.uniform has min 60 > max 5"),
     ("[dispersions.gust]\nlength_m = { grid = [5.0, 60.0], count = -2 }\n", "dispersions.gust.length_m.count must be"),
-    ("[dispersions.snr_db]\nv = \"loud\"\n", "dispersions.snr_db.v must be a number of dB, or inf"),
-    ("[dispersions.gust]\nmagnitude_mps = { normal = [1.0, 3.0] }\n", "dispersions.gust.magnitude_mps must be a positive"),
+    ("[dispersions.snr_db]\nv = \"loud\"\n", "dispersions.snr_db.v must be at least -60 dB (noise 1000 times"),
+    ("[dispersions.gust]\nmagnitude_mps = { normal = [1.0, 3.0] }\n", "dispersions.gust.magnitude_mps must lie in (0, 25)"),
     ("[[controllers]]\nlabel = \"a b\"\n", "controllers[0].label"),
     ("[dispersions.gust]\nmagnitude_mps = { unifrom = [1.0, 3.0] }\n", "(did you mean 'uniform'?)"),
 ])

@@ -135,10 +135,9 @@ def test_summary_says_where_each_output_went_and_what_paced_the_flight(tmp_path,
     assert json.loads(out.read_text())["status"] == "completed"
 
 
-def test_short_flight_summary_says_the_gust_starts_after_the_end(capsys):
-    assert main([*SHORT_PAPER_FLIGHT, "--gust"]) == 0
+def test_short_flight_summary(capsys):
+    assert main(SHORT_PAPER_FLIGHT) == 0  # a gust would have to start before its end (tests/test_input_edges.py)
     out = capsys.readouterr().out
-    assert "gust: none felt; it starts at 10 s, after the end of this 0.3 s flight" in out
     assert "(steady-state window 0.2-0.3 s)" in out  # the last third, two decimals at most
     assert "gust peak" not in out and "ticks: " not in out
 

@@ -70,12 +70,12 @@ def _fused_paper_flights() -> list[FlightConfig]:
 
 
 def _fused_jsbsim_flights() -> list[FlightConfig]:
-    """JSBSim flights of two lengths, one in turbulence, one without a gust, and one whose 25 m/s gust takes
-    alpha out of the aero model's range (diverged at 0.546 s, measured)."""
+    """JSBSim flights of two lengths, one in turbulence, one without a gust, and one whose 24.9 m/s gust (just
+    below the bound, the trim airspeed) takes alpha out of the aero model's range."""
     base = dataclasses.replace(JSBSIM, duration_s=1.2, steady_window_s=0.5)
     return [dataclasses.replace(base, seed=3, duration_s=1.0), dataclasses.replace(base, seed=4, turbulence="light"),
             dataclasses.replace(base, seed=5, gust=None),
-            dataclasses.replace(base, seed=6, gust=CosineGust(start_s=0.3, magnitude_mps=25.0, length_m=10.0))]
+            dataclasses.replace(base, seed=6, gust=CosineGust(start_s=0.3, magnitude_mps=24.9, length_m=10.0))]
 
 
 @pytest.mark.parametrize("flights", [_fused_paper_flights, _fused_jsbsim_flights])

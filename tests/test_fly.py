@@ -71,7 +71,7 @@ def test_jsbsim_same_seed_same_trace_with_turbulence():
     (["fly", "--control-rate-hz", "300"], "whole multiple"),
     (["fly", "--duration", "-1"], "--duration"),
     (["fly", "--aircraft", "nosuch"], "osprey"),
-    (["fly", "--snr-db", "v=nan"], "NaN"),
+    (["fly", "--snr-db", "v=nan"], "--snr-db v=nan must be at least"),
     (["fly", "--snr-db", "x=20"], "q, v, p, r"),
     (["fly", "--rerun", "bogus"], "--rerun"),
     (["fly", "--mavlink", "bogus"], "--mavlink"),

@@ -39,7 +39,7 @@ for config in (FlightConfig(duration_s=12.0, gust=gust), FlightConfig(duration_s
                FlightConfig(duration_s=12.0, gust=gust, manoeuvre="loiter"),
                FlightConfig(plant="paper", duration_s=12.0, gust=gust)):
     fly(config)
-    fly(dataclasses.replace(config, duration_s=3.0), [Recorder()])
+    fly(dataclasses.replace(config, duration_s=3.0, gust=CosineGust(start_s=2.5)), [Recorder()])
 study = cases.flights(study_campaign(2, 0, 1000.0, 2000.0))  # cosim paper's table rows, each one fleet
 for label in sorted({f.controller for f in study}):
     fly_fleet([f.config for f in study if f.controller == label])

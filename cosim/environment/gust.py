@@ -24,10 +24,11 @@ GUST_START_S = 10.0
 MAX_MAGNITUDE_MPS = paper_data.V0_MPS
 """The gust's magnitude must lie below the trim airspeed (25 m/s), so that the air still flows over the wing
 from the front at the gust's peak: a tail gust of the trim airspeed leaves the wing no airspeed at all, and
-a vertical one turns the relative wind by 45 deg, beyond both the stand-in's lift curve (+-0.35 rad, 20 deg)
-and the small-angle gust of the paper's plant (Eq. 42 adds w / V0 to alpha). Fractions of it are flown
-on purpose (the paper's 10.12 m/s, a campaign's envelope up to 15 m/s); the trim airspeed is the edge past
-which neither model says anything."""
+a vertical one turns the relative wind by 45 deg (0.79 rad), beyond the range of alpha both plants are held
+to (`cosim.aircraft.ALPHA_LIMIT_RAD`, 0.45 rad) and far past the small angle of the paper's gust (Eq. 42 adds
+w / V0 to alpha). Fractions of it are flown on purpose (the paper's 10.12 m/s, a campaign's envelope up to
+15 m/s, a test's departure at 24.9 m/s); the trim airspeed is the edge past which neither model says
+anything."""
 
 DIRECTIONS_NED = {
     "down": (0.0, 0.0, 1.0),
