@@ -15,6 +15,9 @@ the JSON and the plots are written, each on its own (what could not be written i
 summary ends with where each output went. With `--rerun serve` the web viewer keeps serving after the
 flight, until Ctrl-C or for `--serve-linger-s` seconds.
 
+Gust: `--gust` flies the paper's gust; the `--gust-*` flags shape it and are refused without it. Its bounds
+(magnitude below the trim airspeed, a start before the flight's end) are `cosim.environment.gust`'s.
+
 Pacing: `--speed 1` is real time, `--speed 0` as fast as possible. Without `--speed`, the flight runs in
 real time when a rerun viewer was reached (spawn/connect) or MAVLink telemetry goes out, and as fast as
 possible otherwise (a `serve`d web viewer keeps the whole flight, so it does not need real time). A
@@ -74,10 +77,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"H, the distance to the peak ({paper_data.GUST_H_M:g})")
     p.add_argument("--gust-start-s", type=float, default=None, metavar="S",
                    help=f"sim time it starts ({GUST_START_S:g}; before the flight's end)")
-    p.add_argument("--gust-direction", default=None, help="|".join(DIRECTIONS_NED) + " (air motion; down)")
+    p.add_argument("--gust-direction", default=None, metavar="DIR",
+                   help="|".join(DIRECTIONS_NED) + " (the air's motion; down)")
     p.add_argument("--turbulence", default=None, help="|".join(TURBULENCE_LEVELS) + " (JSBSim Milspec/Tustin)")
     p.add_argument("--snr-db", action="append", default=[], metavar="CH=DB",
-                   help=f"noise SNR on channel {'|'.join(OUTPUT_SYMBOLS)}, e.g. v=20 (default) or q=30; inf turns it off")
+                   help=f"noise SNR on channel {'|'.join(OUTPUT_SYMBOLS)}, e.g. v=20 (default) or q=30; inf turns it off, "
+                        f"{cfg.SNR_FLOOR_DB:g} (noise 1000 times the signal) is the lowest")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--speed", type=float, default=None, help="1 real time, 0 as fast as possible")
     p.add_argument("--rerun", default=None,
