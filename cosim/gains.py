@@ -11,7 +11,7 @@ diagonal `K` in the box). "Measured" edges come from `scripts/gain_ranges.py`: t
 noise, the paper's gust, one family changed at a time on all four channels, the others at the paper's
 values; a value is inside when the flight completes with tracking inside the envelope of
 `cosim.analysis.metrics`. Run at 1 kHz and 500 Hz; every edge that moved with the rate moved as 1/dt
-(or dt), so it is stored as that product, the smaller of the two (README table):
+(or dt), so it is stored as that product, the smaller of the two (the table in `scripts/RESULTS.md`):
 
 | gain   | lower                                            | upper                                         |
 |--------|--------------------------------------------------|-----------------------------------------------|

@@ -3,12 +3,12 @@
 On a fresh install (or after a change of the source) numba has no machine code cached: the first flight
 compiles the kernels it needs (`cosim.compiled.first_compile_announced` says so), and each other kind of
 flight would compile its own on its first run (fused ticks, the outer loop, the paper plant, a fleet: 1-7 s
-each, measured after the README's flight). So at that first compile `start()` also starts `python -m
+each, measured after the README's first command). So at that first compile `start()` also starts `python -m
 cosim.precompile` in the background, at the lowest CPU priority: it flies a second or two of every kind of
 flight (`fly_every_kind`), which makes numba compile and cache their kernels, and a later command of any
 kind loads them instead (`tests/test_precompile.py` flies one of each kind after it and counts no compile).
-The README's flight flies 30 s in real time on one core; the background compile takes the other for about
-30 s (the README's cost section has the figures).
+The README's first command flies 30 s in real time on one core; the background compile takes the other for
+about as long (`scripts/BENCH.md` has the figures).
 
 One runs at a time per cache (a lock file in the temporary directory); a second exits at once. Its output is
 discarded. Ctrl-C in the terminal stops it along with the command that started it; once that command has

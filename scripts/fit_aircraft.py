@@ -36,7 +36,7 @@ DEG_PER_RAD = 180.0 / math.pi
 ALPHA0_RAD = math.asin(paper_data.A_LAT[0, 1])  # the paper's trim clue: A_lat[0][1] = sin(alpha0) = -0.03
 ALPHA0_TOLERANCE_RAD = 0.003
 
-# Chosen (not in the paper): drag polar shape, elevator power, trim moment. See the README.
+# Chosen (not in the paper): drag polar shape, elevator power, trim moment. See aircraft/README.md.
 FIXED = {
     "CDk": 0.06,       # induced-drag factor 1/(pi e AR) with e ~ 0.9, AR = 5 -> 0.071; 0.06 a little cleaner
     "CDa4": 10.0,      # separated-flow drag ~ 10 alpha^4: 0.4 at alpha = 0.45 rad, nothing near trim

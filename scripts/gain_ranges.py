@@ -8,7 +8,7 @@ channels, the others keep the paper's values. A value is *inside* when the fligh
 `ENVELOPE_BOUNDS` from `ENVELOPE_START_S` on, the gust and its settling excluded). Each edge is found
 by bisection in log space between an inside and an outside value, to 1 % (7 flights of about 1 s each).
 
-Printed per edge: the value, and the rate-invariant figure the README's table uses (K sigma dt,
+Printed per edge: the value, and the rate-invariant figure the table in scripts/RESULTS.md uses (K sigma dt,
 beta dt, Lambda dt, or the value itself for edges that do not scale with the rate).
 
 Usage: python scripts/gain_ranges.py [--rate-hz 1000]

@@ -1,4 +1,4 @@
-"""The outer loop's figures (the README's table): four long flights, each figure beside its bound.
+"""The outer loop's figures (the table in scripts/RESULTS.md): four long flights, each figure beside its bound.
 
 Flights (`--duration`, default 600 s; the paper's gust at 10 s, 20 dB noise on v, seed 0, default rates):
 - `hold`: `cosim fly --gust --duration 600` (the JSBSim default: hold, with the paper's excitation);

@@ -63,7 +63,7 @@ BIN = Path(sys.executable).parent
 DASK_ENV = {"DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0",
             "DASK_DISTRIBUTED__SCHEDULER__WORKER_SATURATION": "1.0",
             "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
-"""What the README asks of a user's cluster."""
+"""What `scripts/campaigns/README.md` asks of a user's cluster."""
 
 
 def rows(out: Path) -> list[dict]:

@@ -15,7 +15,7 @@ of flights that keeps no traces (`FleetMetrics`, memory growing with the number 
 - `envelope`: the tracking envelope (`envelope_mask`, `ENVELOPE_BOUNDS`): the first time |e| left it, and
   whether the flight is `degraded`: it left the envelope at or after an accepted gain change.
   `completed` only says the flight flew its whole duration; `degraded` says whether a change made from the
-  ground broke its tracking (exit codes: README, "Watching and talking to a flight").
+  ground broke its tracking (exit codes: README, "Exit codes").
 - `mse`: the mean of e^2 over all four outputs and every tick (the paper's Table 3).
 - `manoeuvre` (and whether the excitation flew), the outer loop's figures `hold` and `loiter`
   (`cosim.analysis.holds`; None when not flown), and the `repositions` asked from the ground.
@@ -47,7 +47,7 @@ ENVELOPE_START_S = 1.0
 """Ticks before this are the initial transient (e(0) decays at the loop rate, K |CB| >= 20 /s) and not judged."""
 ENVELOPE_GUST_ALLOWANCE_S = 2.0
 """Nor is the gust, from its onset to this long after its end: every output settles within 1.05 s of the
-onset of the paper's gust (README), which itself lasts 1.22 s."""
+onset of the paper's gust (`scripts/RESULTS.md`), which itself lasts 1.22 s."""
 
 
 def envelope_mask(recording: Recording) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""`cosim campaign FILE`: fly a Monte Carlo campaign (TOML, see the README) and write its tables and report.
+"""`cosim campaign FILE`: fly a Monte Carlo campaign (TOML, see `scripts/campaigns/README.md`) and write its tables and report.
 
 Everything is checked before anything flies: the file (every case's settings included), `--executor`
 (a Dask address must answer within 10 s), `--workers`, and `--out` (writable; a folder holding finished
