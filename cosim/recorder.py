@@ -84,7 +84,8 @@ RECORDING_BYTES_PER_TICK = TICK_WIDTH * np.dtype(np.float64).itemsize + 4 * np.d
 """What a `Recorder` holds per tick: one float64 row of `Tick.data` and four saturation flags (bytes)."""
 MEMORY_SHARE = 0.5
 """The share of the available memory a recording may fill: the other half is for what works beside it (the
-summary's and the plots' copies of channels, JSBSim, the compiled kernels)."""
+summary's and the plots' copies of channels, JSBSim, the compiled kernels, and with `--rerun serve` rerun's
+gRPC server, which keeps at most its default 1 GiB)."""
 
 
 def recording_bytes(n_ticks: int) -> int:
