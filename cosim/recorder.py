@@ -121,8 +121,9 @@ def check_recording_fits(n_ticks: int, available_bytes: int | None = None) -> No
     needed = recording_bytes(n_ticks)
     if available is not None and needed > MEMORY_SHARE * available:
         raise SettingError("duration_s", f"needs a recording of {n_ticks:.3g} ticks x {RECORDING_BYTES_PER_TICK} B "
-                                         f"= {_size(needed)} in memory, more than {MEMORY_SHARE:.0%} of the {_size(available)} "
-                                         f"available: fly a shorter flight or at a lower controller rate")
+                                         f"= {_size(needed)} in memory, more than {MEMORY_SHARE:.0%} of the "
+                                         f"{_size(available)} available: fly a shorter flight or at a lower "
+                                         f"controller rate")
 
 
 def _size(n_bytes: float) -> str:

@@ -93,7 +93,8 @@ q = 0.05
     ("[dispersions.gust]\nlength_m = { uniform = [60.0, 5.0] }\n", "dispersions.gust.length_m.uniform has min 60 > max 5"),
     ("[dispersions.gust]\nlength_m = { grid = [5.0, 60.0], count = -2 }\n", "dispersions.gust.length_m.count must be"),
     ("[dispersions.snr_db]\nv = \"loud\"\n", "dispersions.snr_db.v must be at least -60 dB (noise 1000 times"),
-    ("[dispersions.gust]\nmagnitude_mps = { normal = [1.0, 3.0] }\n", "dispersions.gust.magnitude_mps must lie in (0, 25)"),
+    ("[dispersions.gust]\nmagnitude_mps = { normal = [1.0, 3.0] }\n",
+     "dispersions.gust.magnitude_mps must lie in (0, 25)"),  # a case draws a negative magnitude
     ("[[controllers]]\nlabel = \"a b\"\n", "controllers[0].label"),
     ("[dispersions.gust]\nmagnitude_mps = { unifrom = [1.0, 3.0] }\n", "(did you mean 'uniform'?)"),
 ])

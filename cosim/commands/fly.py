@@ -81,8 +81,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="|".join(DIRECTIONS_NED) + " (the air's motion; down)")
     p.add_argument("--turbulence", default=None, help="|".join(TURBULENCE_LEVELS) + " (JSBSim Milspec/Tustin)")
     p.add_argument("--snr-db", action="append", default=[], metavar="CH=DB",
-                   help=f"noise SNR on channel {'|'.join(OUTPUT_SYMBOLS)}, e.g. v=20 (default) or q=30; inf turns it off, "
-                        f"{cfg.SNR_FLOOR_DB:g} (noise 1000 times the signal) is the lowest")
+                   help=f"noise SNR on channel {'|'.join(OUTPUT_SYMBOLS)}, e.g. v=20 (default) or q=30; inf turns it "
+                        f"off, {cfg.SNR_FLOOR_DB:g} (noise 1000 times the signal) is the lowest")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--speed", type=float, default=None, help="1 real time, 0 as fast as possible")
     p.add_argument("--rerun", default=None,
