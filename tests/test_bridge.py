@@ -96,7 +96,7 @@ def test_ctrl_c_stops_the_run_and_keeps_the_data():
 
 def test_ctrl_c_while_an_observer_finishes_still_keeps_the_recording():
     """A Ctrl-C inside one observer's `on_end` (the rerun sink's wait for a live viewer) spares the others."""
-    loop, recorder = build_loop(dataclasses.replace(SHORT, duration_s=0.1), [])
+    loop, recorder = build_loop(dataclasses.replace(SHORT, duration_s=0.1, gust=None), [])
 
     class CtrlCAtTheEnd(Idle):
         def on_end(self, outcome):
