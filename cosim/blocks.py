@@ -6,16 +6,10 @@ ticks to `FusedFlight.fly` instead, which runs the very same compiled parts in t
 loop's tick and writes each tick into the recorder's preallocated rows, so the trace is bit for bit the
 one the tick-by-tick loop records (tested):
 - the controller's part of a tick (the noise, the measurement, the RISE kernel, the clip and screen, the
-  telemetry, the recorder's row) is compiled code, `_measured`, the kernel and `_commanded`;
-- on the JSBSim stand-in, through JSBSim's compiled channel (`cosim.plants.fdm_native`), a block of calm
-  ticks is one compiled call (`_jsbsim_block`): per tick the raw readings into the workspace, the plant's
-  telemetry, the controller's part and JSBSim's normalised commands (`_jsbsim_tick`), the four commands
-  written, JSBSim's steps; a block of the gust's ticks is that call tick by tick without the steps, which
-  the loop's own `_step_plant` takes in the gust's wind. Where the channel is not in use the same calls
-  are a tight Python loop (`_Workspace.fly`): the readings packed by name (`JSBSimFDM.raw_sampler`),
-  `_jsbsim_tick`, the four writes, the steps. What a tick reads and changes lives in one workspace array
-  (`_Workspace`), filled from the loop's state before the block and handed back after it, so the call
-  takes few arguments (each costs about 0.1 us at every call);
+  telemetry, the recorder's row) is compiled code, `measured`, the kernel and `commanded`;
+- on the JSBSim stand-in a block is the workspace the loop was handed (`cosim.bridge.Loop.fused_workspace`:
+  `cosim.blocks_jsbsim.JSBSimWorkspace`, through JSBSim's compiled channel one compiled call per block of
+  calm ticks), so that this module, which the paper plant's flights import, loads no JSBSim;
 - on the paper plant whole blocks of ticks are one compiled call (`_fly_block`: the plant's telemetry,
   the controller's part, the plant's steps, tick after tick).
 
@@ -25,8 +19,7 @@ Ticks are fused (`FusedFlight.block_end`) only when all of this holds, else the 
   under the outer loop and the airspeed filter (the hold). The outer loop's update ticks (every
   `OuterLoop.ratio` ticks) are the loop's, tick by tick; a block holds the ticks between two of them, whose
   u_m and du_m/dt come from the outer loop's own `hold_rows` (its `hold_step`s in one compiled call),
-  evaluated before the block, and whose airspeed filter is compiled (`_fed_airspeed`, the arithmetic of
-  `FlightController.step`);
+  evaluated before the block, and whose airspeed filter is compiled (`cosim.blocks_jsbsim`);
 - no gain change or reposition is pending;
 - the block's ticks are calm, all before the gust's first tick or all after it has passed, or on JSBSim all
   the gust's (a block that ends when the gust has passed; the first tick, which sends the calm, is a block
@@ -44,19 +37,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from controller.airspeed_filter import filter_step, ground_speed_mps
 from controller.guided import FlightController, FlightState
 from controller.outer_loop import V, OuterState
 from cosim.aircraft import ALPHA_LIMIT_RAD
-from cosim.tick_ops import BLOCK_TICKS, ReferenceRows, copy_into, copy_rows_into, rise_step
+from cosim.tick_ops import BLOCK_TICKS, ReferenceRows, copy_into, rise_step
 from cosim.tick_ops import command as _command
 from cosim.tick_ops import measure as _measure
-from cosim.compiled import jit, jit_part, numba
+from cosim.compiled import jit, numba
 from cosim.environment.noise import awgn_rows
 from cosim.observer import PLANT_FIELDS, TICK_SLICES, Tick
-from cosim.errors import SimulationError
-from cosim.plants import fdm_native, paper
-from cosim.plants.jsbsim_plant import commands_norm_into, telemetry
+from cosim.plants import paper
 from cosim.recorder import Recorder
 
 _TICK_FIELDS = ("t_s", "alpha_rad", "altitude_m", "K", "beta", "phi_norm", "y", "y_ref", "e", "u_cmd", "u_applied")
@@ -66,8 +56,6 @@ state row."""
 _LAT, _LON, _NORTH, _EAST = (TICK_SLICES[name].start for name in ("lat_deg", "lon_deg", "position_ned_m",
                                                                   "position_ned_m"))
 _EAST += 1
-_Y_MEAS, _AIRSPEED = TICK_SLICES["y_meas"].start, TICK_SLICES["airspeed_mps"].start
-_VELOCITY = TICK_SLICES["velocity_ned_mps"].start
 
 
 class FusedFlight:
@@ -87,9 +75,9 @@ class FusedFlight:
         self._tick = tick
         draws, _, power_sum, inv_snr = loop.noise.arrays_at(0)
         limits = np.array([self.plant.u_min, self.plant.u_max])
-        self._jsbsim = None if self.blocks else _Workspace(self.plant, loop.controller, loop.state.rise, tick,
-                                                           power_sum, inv_snr, limits, at, loop.control_dt_s,
-                                                           loop.ratio)
+        self._jsbsim = None if self.blocks else loop.fused_workspace(self.plant, loop.controller, loop.state.rise,
+                                                                     tick, power_sum, inv_snr, limits, at,
+                                                                     loop.control_dt_s, loop.ratio)
         self._reference = ReferenceRows(rise.reference, rise.dt_s,
                                         None if self._jsbsim is None else self._jsbsim.reference)
         """Per tick of a block u_m and du_m/dt at t_{k+1}."""
@@ -107,7 +95,8 @@ class FusedFlight:
         if (numba is None or loop.speed > 0 or len(loop.observers) != 1 or type(loop.observers[0]) is not Recorder
                 or not isinstance(ctrl, FlightController) or ctrl.rise.implementation != "compiled"
                 or (isinstance(loop.plant, paper.PaperPlant)
-                    and (ctrl.outer is not None or ctrl.airspeed_filter is not None))):
+                    and (ctrl.outer is not None or ctrl.airspeed_filter is not None))
+                or (not isinstance(loop.plant, paper.PaperPlant) and loop.fused_workspace is None)):
             return None
         return FusedFlight(loop, tick)
 
@@ -181,129 +170,8 @@ class FusedFlight:
         self._tick.k = k + flown - 1
 
 
-class _Workspace:
-    """What a block of fused JSBSim ticks reads and changes, in one float array `ws` (module docstring), with
-    its layout and the block's two ints in one int array `fi`. `load` fills it from the loop's state before
-    a block, `unload` hands it back."""
-
-    _SLOTS = ("raw", "data", "rise", "power_sum", "commands", "reference", "law_y", "airspeed",
-              "telemetry", "trim_u_si", "limits", "inv_snr", "dt", "rise_consts", "filter")  # from `telemetry`
-    """The slots of `ws`, in order (`_jsbsim_tick` knows them by these positions); from `telemetry` on they
-    are fixed. `law_y` (m): the outputs the law is fed; `airspeed`: [the filter's wind, the airspeed the law
-    is fed] (m/s); `filter`: [on, the filter's gain per tick, the v output's datum (m/s)]."""
-
-    def __init__(self, plant, controller: FlightController, rise_state, tick: Tick, power_sum, inv_snr, limits, at,
-                 control_dt_s: float, ratio: int) -> None:
-        rise, airspeed_filter = controller.rise, controller.airspeed_filter
-        consts, layout, _ = rise.kernel_arguments()
-        self.plant, self.tick, self.power_sum, self._steps = plant, tick, power_sum, range(ratio)
-        filtering = (0.0, 0.0) if airspeed_filter is None else (1.0, airspeed_filter.gain)
-        fixed = (plant.telemetry_consts, plant.trim.u_si, limits, inv_snr, control_dt_s, consts,
-                 (*filtering, controller.airspeed_datum_mps))
-        sizes = (plant.raw.size, tick.data.size, rise_state.data.size, power_sum.size, 4, BLOCK_TICKS * 2 * rise.m,
-                 rise.m, 2, *(np.size(f) for f in fixed))
-        starts = np.cumsum((0, *sizes))
-        self.ws = np.zeros(starts[-1])
-        # ints: row0, draws_start, the rows written, the slots' starts (and the end), `at`, the kernel's layout
-        self.fi = np.concatenate(([0, 0, 0], starts, at, layout)).astype(np.int64)
-        self._views = {name: self.ws[starts[i]:starts[i + 1]] for i, name in enumerate(self._SLOTS)}
-        for name, value in zip(self._SLOTS[-len(fixed):], fixed):
-            self._views[name][:] = np.ravel(value)
-        self.data = self._views["data"]
-        """The tick's data while a block flies."""
-        self._read_raw = plant.fdm.raw_sampler(self._views["raw"])
-        found = fdm_native.addresses(plant.fdm.native_wrappers())
-        self._handles = None if found is None else np.array(found, dtype=np.uint64)
-        """The addresses `_jsbsim_block` takes (None: JSBSim's compiled channel is not in use)."""
-        self._ratio = ratio
-        self.reference = self._views["reference"].reshape(BLOCK_TICKS, 2, rise.m)
-        """Where the block's u_m and du_m/dt at t_{k+1} go, one row per tick."""
-
-    @property
-    def rows_written(self) -> int:
-        """The ticks of the block recorded so far."""
-        return int(self.fi[2])
-
-    def load(self, rise_data: np.ndarray, gains: np.ndarray, row0: int, draws_start: int,
-             wind_mps: float | None) -> None:
-        """Fill it for a block: `wind_mps` is the airspeed filter's state (None: no filter)."""
-        v = self._views
-        v["data"][:] = self.tick.data
-        v["rise"][:] = rise_data.ravel()
-        self._gains = gains
-        v["power_sum"][:] = self.power_sum.ravel()
-        v["airspeed"][0] = 0.0 if wind_mps is None else wind_mps
-        self.fi[0], self.fi[1], self.fi[2] = row0, draws_start, 0
-
-    def airspeed(self) -> tuple[float, float]:
-        """(the airspeed filter's wind, the airspeed the law was fed) after the ticks flown (m/s)."""
-        wind, fed = self._views["airspeed"].tolist()
-        return wind, fed
-
-    def unload(self, saturated_rows: np.ndarray) -> np.ndarray:
-        """Hand the block's end back (the tick's data and saturation flags, the noise's power sums); returns
-        the RISE state array."""
-        v = self._views
-        self.tick.data[:] = v["data"]
-        if self.rows_written:
-            self.tick.saturated[:] = saturated_rows[self.fi[0] + self.rows_written - 1]
-        self.power_sum[:] = v["power_sum"].reshape(self.power_sum.shape)
-        return v["rise"].reshape(1, -1).copy()
-
-    def fly(self, k0: int, k1: int, rows, saturated_rows, draws, gust_loop=None) -> tuple[int, bool]:
-        """Ticks k0 .. k1 - 1 (module docstring); `rows_written` counts the ticks recorded so far. With
-        `gust_loop` (the `Loop`) the ticks meet its gust (or send the calm, at tick 0): each shows the gust
-        and the loop's `_step_plant` steps it in the wind, and the block stops after the tick whose steps
-        saw the gust pass. Returns (ticks flown, the last was suspect: recorded, commanded, its steps not
-        taken)."""
-        if self._handles is not None:
-            return self._fly_native(k0, k1, rows, saturated_rows, draws, gust_loop)
-        data, fi, read, commands = self.data, self.fi, self._read_raw, self._views["commands"]
-        w0, w1, w2, w3 = self.plant.fdm.command_writers
-        run, steps = self.plant.fdm.raw_step, self._steps
-        for k in range(k0, k1):
-            read()
-            if gust_loop is not None:
-                gust_loop.show_gust(data)
-            suspect = _jsbsim_tick(k, k - k0, self.ws, fi, self._gains, rows, saturated_rows, draws)
-            c0, c1, c2, c3 = commands.tolist()
-            w0(c0)
-            w1(c1)
-            w2(c2)
-            w3(c3)
-            if suspect:
-                return k - k0 + 1, True
-            if gust_loop is None:
-                for _ in steps:
-                    if not run():
-                        raise SimulationError("JSBSim stopped")
-            else:
-                gust_loop._step_plant(k, float(data[_AIRSPEED]))
-                if gust_loop.gust.finished:
-                    return k - k0 + 1, False
-        return k1 - k0, False
-
-    def _fly_native(self, k0: int, k1: int, rows, saturated_rows, draws, gust_loop) -> tuple[int, bool]:
-        """`fly` through JSBSim's compiled channel (module docstring)."""
-        work = (self._ratio, self.ws, self.fi, self._gains, rows, saturated_rows, draws, self._handles)
-        if gust_loop is None:
-            flown, status = _jsbsim_block(k0, k1, 0, True, *work)
-            if status < 0:
-                raise SimulationError("JSBSim stopped")
-            return flown, status > 0
-        for k in range(k0, k1):
-            gust_loop.show_gust(self.data)
-            _, status = _jsbsim_block(k, k + 1, k - k0, False, *work)
-            if status:
-                return k - k0 + 1, True
-            gust_loop._step_plant(k, float(self.data[_AIRSPEED]))
-            if gust_loop.gust.finished:
-                return k - k0 + 1, False
-        return k1 - k0, False
-
-
 @jit
-def _measured(k, rise, data, y_meas, power_sum, inv_snr, draws, at):
+def measured(k, rise, data, y_meas, power_sum, inv_snr, draws, at):
     """The first part of the controller's part of tick k (`cosim.bridge.Loop._tick` after the plant's sample):
     the noise (`draws` the tick's normals), y_ref, y_meas and e into `data` (`Tick.data`; `y_meas` (1, m) is
     the tick's); `rise` the RISE state array at tick k; `at`: the starts of `_TICK_FIELDS` and `_RISE_SLOTS`."""
@@ -315,7 +183,7 @@ def _measured(k, rise, data, y_meas, power_sum, inv_snr, draws, at):
 
 
 @jit
-def _commanded(row, rows, saturated_rows, rise, data, saturated, limits, at):
+def commanded(row, rows, saturated_rows, rise, data, saturated, limits, at):
     """The rest of it, after the law's step (`rise` its new state array): the command clipped and screened, the
     gains shown, the tick recorded in `rows[row]`; `limits`: u_min, u_max. Returns whether the tick is
     suspect. (The law's kernel is called between the two parts by the caller itself: in compiled code each
@@ -341,7 +209,7 @@ def _fly_block(k0, k1, ratio, control_dt_s, plant_block, x, u_plant, w_down, pla
                rows, saturated_rows, row0, draws_start, rise, gains, data, *fixed):
     """Ticks k0 .. k1 - 1 of `cosim.bridge.Loop._tick` and `_step_plant` on the paper plant (module
     docstring): per tick the plant's telemetry into `plant_block` (lat/lon left to the caller), the
-    controller's part (`_measured`, the law's kernel, `_commanded`; `fixed`: `FusedFlight._control`), the
+    controller's part (`measured`, the law's kernel, `commanded`; `fixed`: `FusedFlight._control`), the
     input, the plant's steps. Returns (ticks flown, the last was suspect, the RISE state array after them)."""
     y_meas, saturated, draws, power_sum, inv_snr, reference, rise_consts, layout, limits, at = fixed
     u_applied_at = at[10]
@@ -349,9 +217,9 @@ def _fly_block(k0, k1, ratio, control_dt_s, plant_block, x, u_plant, w_down, pla
         j = k - k0
         data[at[0]] = k * control_dt_s
         paper._telemetry(x, plant_consts, aux, plant_block, columns)
-        _measured(k, rise, data, y_meas, power_sum, inv_snr, draws[k - draws_start], at)
+        measured(k, rise, data, y_meas, power_sum, inv_snr, draws[k - draws_start], at)
         rise = rise_step(k, rise, gains, y_meas, reference[j, 0:1], reference[j, 1:2], rise_consts, layout)
-        suspect = _commanded(row0 + j, rows, saturated_rows, rise, data, saturated, limits, at)
+        suspect = commanded(row0 + j, rows, saturated_rows, rise, data, saturated, limits, at)
         for i in range(u_plant.shape[1]):
             u_plant[0, i] = data[u_applied_at + i]
         if suspect:
@@ -359,78 +227,3 @@ def _fly_block(k0, k1, ratio, control_dt_s, plant_block, x, u_plant, w_down, pla
         for _ in range(ratio):
             paper._advance(x, u_plant, w_down, plant_consts, aux, y_slots)
     return k1 - k0, False, rise
-
-
-@jit
-def _jsbsim_block(k0, k1, j0, steps, ratio, ws, fi, gains, rows, saturated_rows, draws, handles):
-    """Ticks k0 .. k1 - 1 of a block through JSBSim's compiled channel (module docstring), the j0-th and on of
-    the block (`_jsbsim_tick`'s j); `handles` the addresses of `JSBSimFDM.native_wrappers`. Per tick the
-    sample's readings into the workspace, `_jsbsim_tick`, the four commands, then with `steps` the tick's
-    `ratio` JSBSim steps. Returns (ticks flown, 1 when the last was suspect and its steps not taken, -1 when
-    JSBSim stopped, else 0)."""
-    w = fi[3:19]
-    raw, commands = ws[w[0]:w[1]], ws[w[4]:w[5]]
-    instance, command_nodes, sampled_nodes = handles[0], handles[1:5], handles[14:]
-    for k in range(k0, k1):
-        fdm_native.read_nodes(sampled_nodes, raw)
-        suspect = _jsbsim_tick(k, j0 + k - k0, ws, fi, gains, rows, saturated_rows, draws)
-        fdm_native.write_nodes(command_nodes, commands)
-        if suspect:
-            return k - k0 + 1, 1
-        if steps and not fdm_native.run_steps(instance, ratio):
-            return k - k0 + 1, -1
-    return k1 - k0, 0
-
-
-@jit_part
-def _jsbsim_tick(k, j, ws, fi, gains, rows, saturated_rows, draws):
-    """Tick k, the j-th of its block, on JSBSim (`_Workspace`: `ws` the floats, `fi` the ints; `gains` the
-    law's packed gains, the very array the controller's own compiled step takes, so the kernel compiles
-    once): the plant's telemetry from the raw readings, the time, the controller's part (`_measured`, the
-    law's kernel, `_commanded`: the saturation flags straight into the recorder's row), JSBSim's four
-    normalised commands into their slot, the count of rows written. Returns whether the tick is suspect."""
-    w = fi[3:19]
-    at = fi[19:35]
-    layout = fi[35:]
-    m = saturated_rows.shape[1]
-    data = ws[w[1]:w[2]]
-    rise = ws[w[2]:w[3]].reshape((1, w[3] - w[2]))
-    reference = ws[w[5]:w[6]].reshape(((w[6] - w[5]) // (2 * m), 2, m))
-    law_y = ws[w[6]:w[7]].reshape((1, m))
-    telemetry(ws[w[0]:w[1]], ws[w[8]:w[9]], data)
-    data[at[0]] = k * ws[w[12]]
-    row = fi[0] + j
-    y_meas = data[_Y_MEAS:_Y_MEAS + m].reshape((1, m))
-    _measured(k, rise, data, y_meas, ws[w[3]:w[4]].reshape((1, m)), ws[w[11]:w[12]].reshape((1, m)),
-              draws[k - fi[1]], at)
-    _fed_airspeed(data, y_meas, law_y, ws[w[7]:w[8]], ws[w[14]:w[15]])
-    new = rise_step(k, rise, gains, law_y, reference[j, 0:1], reference[j, 1:2], ws[w[13]:w[14]], layout)
-    suspect = _commanded(row, rows, saturated_rows, new, data, saturated_rows[row],
-                         ws[w[10]:w[11]].reshape((2, m)), at)
-    copy_rows_into(rise, new)
-    commands_norm_into(data[at[10]:at[10] + m], ws[w[9]:w[10]], ws[w[4]:w[5]])
-    fi[2] = j + 1
-    return suspect
-
-
-_filter_step, _ground_speed_mps = jit(filter_step), jit(ground_speed_mps)
-"""The airspeed filter's own arithmetic (`controller.airspeed_filter`), compiled for `_fed_airspeed`."""
-
-
-@jit
-def _fed_airspeed(data, y_meas, law_y, airspeed, consts):
-    """What the law is fed at the tick (`controller.guided.FlightController.step`, its functions): `law_y`
-    (1, m) the measured outputs `y_meas`, and airspeed[1] the pitot's airspeed (y_meas[v] + the datum); with
-    the filter on (`consts` = [on, gain, datum]) its estimate instead, from the ground speed of the tick's
-    GPS velocity in `data` (`Tick.data`), and airspeed[0], the filter's wind, stepped."""
-    for i in range(law_y.shape[1]):
-        law_y[0, i] = y_meas[0, i]
-    datum = consts[2]
-    pitot = y_meas[0, V] + datum
-    if consts[0] == 0.0:
-        airspeed[1] = pitot
-        return
-    ground = _ground_speed_mps(data[_VELOCITY], data[_VELOCITY + 1], data[_VELOCITY + 2])
-    estimate, airspeed[0] = _filter_step(airspeed[0], pitot, ground, consts[1])
-    airspeed[1] = estimate
-    law_y[0, V] = estimate - datum

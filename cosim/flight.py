@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -44,7 +44,8 @@ class FlightResult:
 
 def build_plant(config: FlightConfig, model: LinearModel) -> Plant:
     """The plant `config.plant` names, trimmed (JSBSim) or at its initial perturbation (paper, whose B_lon
-    and trim come from the stand-in's linear `model`)."""
+    and trim come from the stand-in's linear `model`). Only here, and in `fused_workspace`, is a JSBSim
+    module imported: a flight of the paper plant loads no JSBSim (tested)."""
     if config.plant == "paper":
         return PaperPlant(model.B[:4, :2], dt_s=config.fdm_dt_s, home_deg=start_point(config.aircraft),
                           x0=np.array(config.x0),
@@ -56,6 +57,16 @@ def build_plant(config: FlightConfig, model: LinearModel) -> Plant:
                        turbulence=config.turbulence, seed=turbulence_seed, x0=config.x0,
                        wind_ne_mps=config.wind_ne_mps, mass_scale=config.mass_scale,
                        inertia_scale=config.inertia_scale, cg_offset_m=config.cg_offset_m)
+
+
+def fused_workspace(config: FlightConfig) -> Callable[..., Any] | None:
+    """What the loop of `config`'s plant builds its fused ticks' workspace with (`cosim.bridge.Loop.fused_workspace`):
+    on JSBSim `cosim.blocks_jsbsim.JSBSimWorkspace`, on the paper plant None (its blocks need none)."""
+    if config.plant == "paper":
+        return None
+    from cosim.blocks_jsbsim import JSBSimWorkspace
+
+    return JSBSimWorkspace
 
 
 def nominal_sign_matrix(model: LinearModel) -> np.ndarray:
@@ -121,7 +132,7 @@ def build_loop(config: FlightConfig, observers: Sequence[Observer]) -> tuple[Loo
                 gust=GustTracker(config.gust, plant.dt_s),
                 control_dt_s=config.control_dt_s, ratio=config.ratio,
                 n_ticks=config.n_ticks, observers=[*observers, recorder], speed=config.speed,
-                manoeuvre=config.effective_manoeuvre)
+                manoeuvre=config.effective_manoeuvre, fused_workspace=fused_workspace(config))
     return loop, recorder
 
 

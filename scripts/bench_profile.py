@@ -18,7 +18,7 @@ import time
 from collections import defaultdict
 
 from bench_cases import case_config  # the settings of case b1 (and c)
-from cosim import blocks
+from cosim import blocks, blocks_jsbsim
 from cosim.flight import build_loop, fly
 
 PROFILE_S = 20.0
@@ -32,15 +32,15 @@ COMPONENTS = (
     ("noise.sample", "sensor noise"),
     ("plant.set_input", "set input"),
     ("controller.telemetry", "controller telemetry (K, beta, phi)"),
-    ("blocks._jsbsim_tick", "fused JSBSim tick (one call)"),
-    ("blocks._jsbsim_block", "fused JSBSim block (steps included)"),
+    ("blocks_jsbsim._jsbsim_tick", "fused JSBSim tick (one call)"),
+    ("blocks_jsbsim._jsbsim_block", "fused JSBSim block (steps included)"),
     ("blocks._fly_block", "fused blocks of ticks (one call)"),
 )
 """The loop's components, and the calls that stand in for several of them when the ticks are fused
-(`cosim.blocks`: on JSBSim through its compiled channel one call per block, the readings, the tick, the
-writes and JSBSim's steps inside it, else the readings, one compiled call for the rest of the tick, the
-writes; on the paper plant whole blocks of ticks). On JSBSim "plant steps" are JSBSim's own steps called
-from Python (the loop's ticks, and the gust's steps)."""
+(`cosim.blocks`, on JSBSim `cosim.blocks_jsbsim`: through its compiled channel one call per block, the
+readings, the tick, the writes and JSBSim's steps inside it, else the readings, one compiled call for the rest
+of the tick, the writes; on the paper plant whole blocks of ticks). On JSBSim "plant steps" are JSBSim's own
+steps called from Python (the loop's ticks, and the gust's steps)."""
 
 
 def _timed(f, label: str, totals: dict, counts: dict):
@@ -101,16 +101,17 @@ def _fly(plant: str, wrap: bool) -> tuple[float, int, dict, dict]:
         plant_obj.set_input = _timed(plant_obj.set_input, "plant.set_input", totals, counts)
         loop.noise.sample = _timed(loop.noise.sample, "noise.sample", totals, counts)
         recorder.on_tick = _timed(recorder.on_tick, "recorder.on_tick", totals, counts)
-        fused = {name: getattr(blocks, name) for name in ("_jsbsim_tick", "_jsbsim_block", "_fly_block")}
-        for name, f in fused.items():
-            setattr(blocks, name, _timed(f, f"blocks.{name}", totals, counts))
+        fused = {(module, name): getattr(module, name) for module, name in (
+            (blocks_jsbsim, "_jsbsim_tick"), (blocks_jsbsim, "_jsbsim_block"), (blocks, "_fly_block"))}
+        for (module, name), f in fused.items():
+            setattr(module, name, _timed(f, f"{module.__name__.split('.')[-1]}.{name}", totals, counts))
     t0 = time.perf_counter()
     try:
         outcome = loop.run()
     finally:
         if wrap:
-            for name, f in fused.items():
-                setattr(blocks, name, f)
+            for (module, name), f in fused.items():
+                setattr(module, name, f)
     return time.perf_counter() - t0, outcome.ticks_done, totals, counts
 
 

@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cosim import blocks
+from cosim import blocks_jsbsim
 from cosim.blocks import FusedFlight
 from cosim.config import FlightConfig
 from cosim.environment.gust import CosineGust
@@ -81,13 +81,13 @@ def test_a_ctrl_c_inside_a_jsbsim_block_keeps_the_ticks_recorded(monkeypatch, ch
     whole = fly(CALM_JSBSIM)
     loop, recorder = build_loop(CALM_JSBSIM, [])
     if channel:  # Python raises a Ctrl-C that came during a compiled call when the call returns
-        block = blocks._jsbsim_block
+        block = blocks_jsbsim._jsbsim_block
 
         def interrupted_on_return(*args):
             block(*args)
             raise KeyboardInterrupt
 
-        monkeypatch.setattr(blocks, "_jsbsim_block", interrupted_on_return)
+        monkeypatch.setattr(blocks_jsbsim, "_jsbsim_block", interrupted_on_return)
         recorded = 256  # the first block's ticks
     else:
         steps = {"n": 0}

@@ -5,7 +5,7 @@ adapter's absolute limits minus the trim, in paper units. Outputs `y = [q, V - V
 the controller rate; all unit conversion to JSBSim's feet and knots stays in `cosim.plants.fdm`.
 
 The per-tick conversions are compiled (`telemetry`, `commands_norm_into`, `commands_norm_rows`,
-`outputs_rows`), so the tick-by-tick loop, its fused ticks (`cosim.blocks`) and a fleet (`cosim.fleet`)
+`outputs_rows`), so the tick-by-tick loop, its fused ticks (`cosim.blocks_jsbsim`) and a fleet (`cosim.fleet`)
 compute them with the same code.
 """
 
