@@ -65,8 +65,7 @@ class JSBSimWorkspace:
         self.data = self._views["data"]
         """The tick's data while a block flies."""
         self._read_raw = plant.fdm.raw_sampler(self._views["raw"])
-        found = fdm_native.addresses(plant.fdm.native_wrappers())
-        self._handles = None if found is None else np.array(found, dtype=np.uint64)
+        self._handles = plant.open_channel()
         """The addresses `_jsbsim_block` takes (None: JSBSim's compiled channel is not in use)."""
         self._ratio = ratio
         self.reference = self._views["reference"].reshape(BLOCK_TICKS, 2, rise.m)

@@ -62,7 +62,8 @@ the other."""
 @dataclass(frozen=True)
 class FleetFlight:
     """One flight of a fleet: its settings, how it ended, its figures (the keys of
-    `cosim.analysis.metrics.summarize`) and, if it was traced, its recording."""
+    `cosim.analysis.metrics.summarize`, and on JSBSim `cosim.plants.base.Channel.entries`) and, if it was
+    traced, its recording."""
 
     config: FlightConfig
     outcome: Outcome
@@ -185,7 +186,8 @@ def _fly_group(configs: tuple[FlightConfig, ...], model, traces: list[int],
             k = last + 1
     wall_s = time.perf_counter() - wall0
     recordings = traced.finish(outcomes)
-    return [FleetFlight(c, o, law.metrics.summary(i, c, o, wall_s), recordings.get(i))
+    channel = {} if planes.channel is None else planes.channel.entries()  # which way JSBSim was called
+    return [FleetFlight(c, o, {**law.metrics.summary(i, c, o, wall_s), **channel}, recordings.get(i))
             for i, (c, o) in enumerate(zip(configs, outcomes))], wall_s
 
 
@@ -193,6 +195,8 @@ class _PaperFleet:
     """The flights on one batched paper plant. `y` (N, 4), `alpha_rad`, `altitude_m`, `airspeed_mps` (N,)
     are the flights' state at the current tick. The gusts' trackers keep their states in the rows of one
     array, which the tick's compiled winds update (`cosim.environment.gust_tracker.vertical_winds_rows`)."""
+
+    channel = None  # no JSBSim to call (`JSBSimFleet.channel`)
 
     def __init__(self, configs: Sequence[FlightConfig], model, gusts: list[GustTracker]) -> None:
         first = configs[0]

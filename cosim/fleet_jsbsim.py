@@ -65,8 +65,9 @@ class JSBSimFleet:
         self._steps = range(self.ratio)
         self._split()
         self.block = jsbsim_block  # `cosim.fleet_law.CompiledLaw`'s compiled block of ticks on this plant
-        found = [fdm_native.addresses(f.native_wrappers()) for f in fdms]
-        self._native = None if None in found else self._native_arguments(np.array(found, dtype=np.uint64))
+        found, self.channel = fdm_native.open_channel([f.native_wrappers() for f in fdms])
+        """Which way the flights' JSBSim calls go (`cosim.plants.fdm_native.Channel`)."""
+        self._native = None if found is None else self._native_arguments(found)
 
     def _native_arguments(self, addresses: np.ndarray) -> tuple:
         """What `tick_rows` takes after (k, u_applied, flying, gust_mps), for the flights' C++ `addresses`

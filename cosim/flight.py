@@ -28,7 +28,7 @@ from cosim.environment.gust_tracker import GustTracker
 from cosim.environment.noise import SensorNoise
 from cosim.gains import ControllerGains, gain_ranges, nominal_input_gain
 from cosim.observer import Observer, Outcome, Tick
-from cosim.plants.base import Plant
+from cosim.plants.base import Channel, Plant
 from cosim.plants.paper import PaperPlant
 from cosim.recorder import Recorder, Recording
 from cosim.tasks import TaskRequests
@@ -40,6 +40,12 @@ class FlightResult:
     outcome: Outcome
     wall_s: float
     config: FlightConfig
+    channel: Channel | None = None
+    """Which way the flight's JSBSim calls went (`cosim.plants.base.Plant.channel`); None on the paper plant."""
+
+    def channel_entries(self) -> dict[str, str]:
+        """The summary's entries of `channel` (`Channel.entries`); none on the paper plant."""
+        return {} if self.channel is None else self.channel.entries()
 
 
 def build_plant(config: FlightConfig, model: LinearModel) -> Plant:
@@ -142,4 +148,4 @@ def fly(config: FlightConfig, observers: Sequence[Observer] = (),
     loop, recorder = build_loop(config, observers)
     wall0 = time.perf_counter()
     outcome = loop.run(progress)
-    return FlightResult(recorder.recording, outcome, time.perf_counter() - wall0, config)
+    return FlightResult(recorder.recording, outcome, time.perf_counter() - wall0, config, loop.plant.channel)

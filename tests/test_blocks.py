@@ -74,10 +74,8 @@ CALM_JSBSIM = FlightConfig(plant="jsbsim", duration_s=0.6, gust=None, manoeuvre=
 
 @pytest.mark.parametrize("channel", [True, False], ids=["channel", "bindings"])
 def test_a_ctrl_c_inside_a_jsbsim_block_keeps_the_ticks_recorded(monkeypatch, channel):
-    if channel and not fdm_native.available():
-        pytest.skip("JSBSim's compiled channel is not in use here")
     if not channel:
-        monkeypatch.setattr(fdm_native, "addresses", lambda wrappers: None)
+        monkeypatch.setenv(fdm_native.ENV, "0")
     whole = fly(CALM_JSBSIM)
     loop, recorder = build_loop(CALM_JSBSIM, [])
     if channel:  # Python raises a Ctrl-C that came during a compiled call when the call returns
@@ -109,13 +107,13 @@ def test_a_ctrl_c_inside_a_jsbsim_block_keeps_the_ticks_recorded(monkeypatch, ch
         np.testing.assert_array_equal(recording[name], whole.recording[name][:recorded], err_msg=name)
 
 
-@pytest.mark.skipif(not fdm_native.available(), reason="JSBSim's compiled channel is not in use here")
 @pytest.mark.parametrize("config", [dataclasses.replace(CALM_JSBSIM, duration_s=2.0, gust=CosineGust(start_s=0.5)),
                                     HOLD], ids=["jsbsim", "hold"])
 def test_jsbsim_blocks_through_the_channel_are_the_blocks_through_the_bindings(monkeypatch, config):
     through_channel = fly(config)
-    monkeypatch.setattr(fdm_native, "addresses", lambda wrappers: None)
+    monkeypatch.setenv(fdm_native.ENV, "0")
     through_bindings = fly(config)
+    assert (through_channel.channel.name, through_bindings.channel.name) == ("native", "bindings")
     assert through_channel.outcome == through_bindings.outcome
     for name in through_bindings.recording.channels:
         np.testing.assert_array_equal(through_channel.recording[name], through_bindings.recording[name],

@@ -1,21 +1,33 @@
 """JSBSim's compiled channel (`cosim.plants.fdm_native`): it finds the C++ objects only where its checks pass,
-and a JSBSim fleet flown through it is bit for bit the fleet flown through the Python bindings."""
+and a JSBSim fleet flown through it is bit for bit the fleet flown through the Python bindings.
+
+Nothing here skips where the channel is off: on the jsbsim versions `pyproject.toml` allows the channel must
+be open, so a jsbsim whose layout breaks it fails here (`test_the_channel_is_open_on_the_installed_jsbsim`)."""
 
 import ctypes
 import dataclasses
+import json
+from pathlib import Path
 
 import jsbsim
 import numpy as np
 import pytest
+from packaging.requirements import Requirement
 
 from cosim import fleet, fleet_jsbsim
+from cosim.campaign import work
+from cosim.campaign.schema import tomllib
+from cosim.cli import main
 from cosim.config import FlightConfig
 from cosim.environment.gust import CosineGust
 from cosim.errors import SimulationError
+from cosim.flight import fly
 from cosim.plants import fdm_native
+from cosim.plants.base import Channel
 from cosim.plants.fdm import JSBSimFDM
+from idle_observer import Idle
 
-pytestmark = pytest.mark.skipif(not fdm_native.available(), reason="JSBSim's compiled channel is not in use here")
+PYPROJECT = Path(__file__).resolve().parents[1] / "pyproject.toml"
 
 FLIGHT = FlightConfig(duration_s=0.6, gust=CosineGust(start_s=0.2, length_m=2.0), manoeuvre="paper",
                       airspeed_filter_rps=0.0)
@@ -58,11 +70,14 @@ def _flights() -> list[FlightConfig]:
 @pytest.mark.parametrize("traces", [(), (0, 1, 2, 3)], ids=["blocks", "tick-by-tick"])
 def test_a_fleet_through_the_channel_is_the_fleet_through_the_bindings(monkeypatch, traces):
     through_channel = fleet.fly_fleet(_flights(), traces=traces)
-    monkeypatch.setattr(fdm_native, "addresses", lambda wrappers: None)
+    monkeypatch.setenv(fdm_native.ENV, "0")
     through_bindings = fleet.fly_fleet(_flights(), traces=traces)
     for a, b in zip(through_channel.flights, through_bindings.flights):
         assert a.outcome == b.outcome
-        timeless = {"wall_s": 0, "realtime_factor": 0}
+        assert a.summary["jsbsim_channel"] == "native" and "jsbsim_channel_reason" not in a.summary
+        assert (b.summary["jsbsim_channel"], b.summary["jsbsim_channel_reason"]) == ("bindings",
+                                                                                   "COSIM_JSBSIM_NATIVE=0")
+        timeless = {"wall_s": 0, "realtime_factor": 0, "jsbsim_channel": 0, "jsbsim_channel_reason": 0}
         assert {**a.summary, **timeless} == {**b.summary, **timeless}
         for name in a.recording.channels if a.recording else ():
             np.testing.assert_array_equal(a.recording[name], b.recording[name], err_msg=name)
@@ -81,6 +96,100 @@ def test_a_jsbsim_that_stops_stops_the_fleet_with_an_error(monkeypatch, traces, 
 
     monkeypatch.setattr(fleet_jsbsim, "build_plant", stopping)
     if not native:
-        monkeypatch.setattr(fdm_native, "addresses", lambda wrappers: None)
+        monkeypatch.setenv(fdm_native.ENV, "0")
     with pytest.raises(SimulationError, match="JSBSim stopped"):
         fleet.fly_fleet(_flights()[:2], traces=traces)
+
+
+CALM = FlightConfig(duration_s=0.3, gust=None, manoeuvre="paper", airspeed_filter_rps=0.0)
+"""A short calm flight of the paper's manoeuvre on JSBSim: fused ticks with only the recorder watching."""
+
+
+def test_the_channel_is_open_on_the_installed_jsbsim_which_the_pin_allows():
+    # the pin says which versions the layout was checked on; on each of them the channel must open (no skip)
+    pin = next(Requirement(d) for d in tomllib.loads(PYPROJECT.read_text())["project"]["dependencies"]
+               if Requirement(d).name == "jsbsim")
+    assert pin.specifier.contains(jsbsim.__version__), f"jsbsim {jsbsim.__version__} is outside the pin {pin}"
+    assert fdm_native.available(), fdm_native._reason_off()
+    addresses, channel = fdm_native.open_channel([JSBSimFDM("osprey").native_wrappers()])
+    assert channel == Channel("native") and addresses.shape == (1, 37) and addresses.dtype == np.uint64
+    assert fly(CALM).channel == Channel("native")
+
+
+def _told(monkeypatch) -> None:
+    """As in a fresh process: the line on stderr not yet written."""
+    monkeypatch.setattr(fdm_native, "_told", False)
+
+
+def test_switched_off_the_channel_says_so_in_the_summary_and_not_on_stderr(monkeypatch, tmp_path, capsys):
+    _told(monkeypatch)
+    monkeypatch.setenv(fdm_native.ENV, "0")
+    out = tmp_path / "out.json"
+    assert main(["fly", "--duration", "0.3", "--speed", "0", "--mavlink", "off", "--rerun", "off",
+                 "--json", str(out)]) == 0
+    captured = capsys.readouterr()
+    summary = json.loads(out.read_text())
+    assert (summary["jsbsim_channel"], summary["jsbsim_channel_reason"]) == ("bindings", "COSIM_JSBSIM_NATIVE=0")
+    assert "jsbsim channel: bindings (COSIM_JSBSIM_NATIVE=0)" in captured.out
+    assert "compiled channel" not in captured.err
+
+
+def test_the_paper_plant_has_no_channel(tmp_path):
+    out = tmp_path / "out.json"
+    assert main(["fly", "--plant", "paper", "--duration", "0.3", "--mavlink", "off", "--rerun", "off",
+                 "--json", str(out)]) == 0
+    assert not {"jsbsim_channel", "jsbsim_channel_reason"} & json.loads(out.read_text()).keys()
+
+
+def test_a_failed_layout_check_is_said_once_on_stderr_and_in_every_summary(monkeypatch, capsys):
+    _told(monkeypatch)
+    monkeypatch.setitem(fdm_native._LAYOUT, "FGFDMExec", (41, 24))  # as a jsbsim whose wrapper grew a field
+    reason = f"layout check failed: jsbsim {jsbsim.__version__}'s FGFDMExec wrapper is 40 bytes, not 41"
+    result = fleet.fly_fleet([dataclasses.replace(CALM, seed=seed) for seed in (1, 2, 3)])
+    alone = fly(CALM)
+    for summary in (*(f.summary for f in result.flights), alone.channel.entries()):
+        assert (summary["jsbsim_channel"], summary["jsbsim_channel_reason"]) == ("bindings", reason)
+    lines = [line for line in capsys.readouterr().err.splitlines() if "compiled channel" in line]
+    assert lines == [f"cosim: JSBSim's compiled channel is off ({reason}); JSBSim is called through its Python "
+                     "bindings, slower (COSIM_JSBSIM_NATIVE=0 turns the channel off without this line)"]
+
+
+def test_a_flight_flown_tick_by_tick_says_bindings_without_a_line_on_stderr(monkeypatch, capsys):
+    _told(monkeypatch)
+    result = fly(CALM, [Idle()])  # an observer besides the recorder: the loop flies tick by tick
+    assert result.channel == Channel("bindings", "the loop flew tick by tick, not in fused ticks")
+    assert not fdm_native._told and "compiled channel" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("cause, reason", [
+    ({"numba": None}, "numba is missing"),
+    ({"_read_word": lambda address: None}, "/proc/self/mem cannot be read"),
+])
+def test_what_turns_the_channel_off_at_import_is_named(monkeypatch, cause, reason):
+    for name, value in cause.items():
+        monkeypatch.setattr(fdm_native, name, value)
+    assert fdm_native._off_at_import() == reason
+    monkeypatch.setenv(fdm_native.ENV, "0")
+    assert fdm_native._off_at_import() == "COSIM_JSBSIM_NATIVE=0"  # the switch is named first
+
+
+def test_a_missing_symbol_is_named(monkeypatch):
+    monkeypatch.setattr(fdm_native, "_RUN", "_ZN6JSBSim9FGFDMExec6NoSuchEv")
+    lib, reason = fdm_native._library()
+    assert lib is None
+    assert reason == f"jsbsim {jsbsim.__version__}'s library has no symbol _ZN6JSBSim9FGFDMExec6NoSuchEv"
+
+
+def test_an_import_time_reason_reaches_the_flight_and_stderr(monkeypatch, capsys):
+    _told(monkeypatch)
+    monkeypatch.setattr(fdm_native, "_off", "numba is missing")
+    assert not fdm_native.available()
+    assert fly(CALM).channel == Channel("bindings", "numba is missing")
+    assert "compiled channel is off (numba is missing)" in capsys.readouterr().err
+
+
+def test_a_campaigns_rows_say_which_channel_ran():
+    rows = work.fly_rows([CALM, dataclasses.replace(CALM, seed=1)])  # a fleet
+    rows += work.fly_rows([dataclasses.replace(CALM, manoeuvre="hold")])  # alone
+    assert [row["jsbsim_channel"] for row in rows] == ["native"] * 3
+    assert all("jsbsim_channel_reason" not in row for row in rows)

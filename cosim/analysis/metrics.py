@@ -19,6 +19,9 @@ of flights that keeps no traces (`FleetMetrics`, memory growing with the number 
 - `mse`: the mean of e^2 over all four outputs and every tick (the paper's Table 3).
 - `manoeuvre` (and whether the excitation flew), the outer loop's figures `hold` and `loiter`
   (`cosim.analysis.holds`; None when not flown), and the `repositions` asked from the ground.
+- on JSBSim, beside these, a flight's caller adds `jsbsim_channel` (native | bindings) and, for bindings,
+  `jsbsim_channel_reason` (`cosim.plants.base.Channel.entries`; a fleet's summaries have them); the printed
+  summary shows them.
 Errors use the true outputs, not the noisy measurements the controller sees.
 """
 
@@ -32,6 +35,7 @@ from cosim.compiled import jit
 from cosim.analysis.holds import hold_figures, loiter_figures, outer_lines
 from cosim.config import FlightConfig
 from cosim.observer import Outcome
+from cosim.plants.base import CHANNEL_KEYS
 from cosim.recorder import Recording
 from cosim.slots import INPUT_NAMES, OUTPUT_NAMES
 
@@ -343,8 +347,16 @@ def _timing_lines(summary: dict) -> list[str]:
     return [f"{summary['sim_time_s']:.1f} s simulated in {summary['wall_s']:.2f} s wall{pace}"]
 
 
+def _channel_lines(summary: dict) -> list[str]:
+    """Which way JSBSim was called, where the summary says (`cosim.plants.base.Channel.entries`)."""
+    name, reason = (summary.get(key) for key in CHANNEL_KEYS)
+    if name is None:
+        return []
+    return [f"jsbsim channel: {name}" + (f" ({reason})" if reason else "")]
+
+
 SUMMARY_SECTIONS = (_status_lines, _error_lines, _gust_lines, _input_lines, outer_lines, _envelope_lines,
-                    _gain_request_lines, _mavlink_lines, _timing_lines)
+                    _gain_request_lines, _mavlink_lines, _timing_lines, _channel_lines)
 """The sections of the printed summary, in order: each takes the summary dict and returns its lines."""
 
 

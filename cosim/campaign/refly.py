@@ -56,7 +56,8 @@ def row_check(out_dir: Path, flight_id: str, result) -> str:
                   else summarize(result.recording, config, result.wall_s))
     differ = [name for name, value in mine.items() if name not in WALL_COLUMNS and not _same(value, stored.get(name))]
     if not differ:
-        return f"identical to the campaign's row for {wanted} ({len(mine) - len(WALL_COLUMNS)} values, bit for bit)"
+        compared = sum(name not in WALL_COLUMNS for name in mine)
+        return f"identical to the campaign's row for {wanted} ({compared} values, bit for bit)"
     name = differ[0]
     return (f"differs from the campaign's row for {wanted} in {len(differ)} value(s), e.g. {name}: "
             f"{mine[name]!r} here, {stored.get(name)!r} in the campaign")

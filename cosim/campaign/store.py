@@ -29,10 +29,12 @@ from cosim.campaign import schema
 from cosim.campaign.schema import Campaign
 from cosim.errors import UsageError
 from cosim.jsonio import dumps
+from cosim.plants.base import CHANNEL_KEYS
 
 CHUNK_DIR = "chunks"
-WALL_COLUMNS = ("wall_s",)
-"""Columns that measure the machine, not the flight: left out when two runs are compared."""
+WALL_COLUMNS = ("wall_s", *CHANNEL_KEYS)
+"""Columns that measure the machine, not the flight (its wall time, which way JSBSim was called): left out
+when two runs are compared."""
 
 
 def _atomic_write(path: Path, write) -> None:

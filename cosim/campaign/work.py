@@ -8,9 +8,11 @@ exception as their reason. Flights with an outer loop (hold, loiter) cannot shar
 (`cosim.flight.fly`, figures by `summarize`, the hold's and the loiter's included). `in_fleet` says which.
 
 A row (`row_of`) holds `status` (completed | diverged | error), `reason` (why it diverged or failed, else
-''), the metrics of `cosim.analysis.metrics.summarize` flattened to dotted columns (`rms_error.velocity`,
-`saturation_pct.rudder_deg`, `mse`, `hold.after_gust.altitude_m.peak`, ...) and `wall_s` (a flight alone:
-its stepping time; in a fleet: its share of the fleet's, which leaves out building the flights, the trims).
+''), on JSBSim `jsbsim_channel` (native | bindings) and for bindings `jsbsim_channel_reason`
+(`cosim.plants.base.Channel`), the metrics of `cosim.analysis.metrics.summarize` flattened to dotted
+columns (`rms_error.velocity`, `saturation_pct.rudder_deg`, `mse`, `hold.after_gust.altitude_m.peak`, ...)
+and `wall_s` (a flight alone: its stepping time; in a fleet: its share of the fleet's, which leaves out
+building the flights, the trims).
 Numbers become floats, flags stay booleans, a slot without a value (a settling time when |e| never settled)
 is None, a null in the tables; a metric that is None as a whole (the gust metrics without a gust, the
 hold's without a hold, the envelope in a fleet) gives no columns; settings, constants and ground-station
@@ -26,6 +28,7 @@ from typing import Sequence
 
 from cosim.campaign.cases import Flight
 from cosim.config import FlightConfig
+from cosim.plants.base import CHANNEL_KEYS
 
 NOT_METRICS = ("status", "message", "manoeuvre", "excitation", "steady_window_s", "gust_start_s", "settle_bounds",
                "envelope.bounds", "gain_changes", "refused_gain_changes_unrecorded", "repositions",
@@ -44,6 +47,7 @@ class Chunk:
 def row_of(summary: dict) -> dict:
     """A flight's row from its `summarize` dict."""
     row = {"status": summary["status"], "reason": summary["message"]}
+    row.update((key, summary[key]) for key in CHANNEL_KEYS if key in summary)  # words, not numbers
     _flatten(summary, "", row)
     return row
 
@@ -111,7 +115,7 @@ def _alone(config: FlightConfig) -> list[dict]:
         return [{"status": "error", "reason": traceback.format_exception_only(type(exc), exc)[-1].strip()}]
     if result.outcome.status == "interrupted":
         raise KeyboardInterrupt(result.outcome.message)
-    return [row_of(summarize(result.recording, config, result.wall_s))]
+    return [row_of({**summarize(result.recording, config, result.wall_s), **result.channel_entries()})]
 
 
 def run_chunk(chunk: Chunk) -> list[dict]:

@@ -226,7 +226,7 @@ def run(args) -> int:
             print(why, file=sys.stderr)
         with first_compile_announced(precompile.announcer(lambda notice: print(notice, file=sys.stderr))):
             result = _fly(config, observers)
-        summary = summarize(result.recording, config, result.wall_s)
+        summary = {**summarize(result.recording, config, result.wall_s), **result.channel_entries()}
         if mavlink_sink is not None:
             summary["mavlink"] = mavlink_sink.link_summary()
         summary["settings"] = settings_of(config)

@@ -6,14 +6,20 @@ step alone), and the loop around them about as much again. Here the same C++ fun
 compiled code: `FGFDMExec::Run()`, `SGPropertyNode::getDoubleValue()` and `setDoubleValue(double)`, the
 very functions the bindings call, on the very objects, so every number is bit for bit the bindings' (tested).
 
-The objects' addresses are read from the bindings' wrapper objects, whose layout (jsbsim 1.3; 1.2.0
-differs) is `PyObject_HEAD`, then for `FGFDMExec` the base class's pointer and its own (`thisptr`, 24 bytes
-in), for `FGPropertyNode` the Cython method table and the node pointer (24 bytes in). That layout is
-JSBSim's private affair, so nothing is trusted: the wrapper's size must match, and the word each pointer
-points to must be the C++ class's own virtual table (read through `/proc/self/mem`, which reports an
-unmapped address as an error instead of crashing). Where any check fails, or numba, the symbols or
-`/proc/self/mem` are missing, or `COSIM_JSBSIM_NATIVE=0` is set, `available()` is False and the fused ticks
-and fleets make the same calls from Python.
+The objects' addresses are read from the bindings' wrapper objects, whose layout is `PyObject_HEAD`, then
+for `FGFDMExec` the base class's pointer and its own (`thisptr`, 24 bytes in), for `FGPropertyNode` the
+Cython method table and the node pointer (24 bytes in). That layout is JSBSim's private affair; it was
+checked on jsbsim 1.3.0 to 1.3.3, the versions `pyproject.toml` allows (1.2.0's `FGFDMExec` wrapper is 32
+bytes). So nothing is trusted: the wrapper's size must match, and the word each pointer points to must be
+the C++ class's own virtual table (read through `/proc/self/mem`, which reports an unmapped address as an
+error instead of crashing).
+
+The channel is a backend that says what it does. `open_channel` gives a flight's or a fleet's addresses
+and its `Channel`: `native`, or `bindings` with the reason (`COSIM_JSBSIM_NATIVE=0`, numba missing, the
+bindings' library or a symbol missing, `/proc/self/mem` unreadable, a failed layout check); the flight's
+summary shows it. Where the channel is off for any reason but `COSIM_JSBSIM_NATIVE=0`, one line on stderr
+says so, once per process. Then the fused ticks and fleets make the same calls from Python, slower.
+`tests/test_fdm_native.py` fails, and does not skip, where the channel is off on the installed jsbsim.
 
 A C++ exception thrown inside `Run()` cannot cross compiled code; the aircraft's steps throw only for a
 malformed model (an unknown axis system or integrator), which the trim meets first: `run_ic`, through the
@@ -25,10 +31,14 @@ from __future__ import annotations
 import ctypes
 import os
 import struct
+import sys
+from typing import Sequence
 
 import jsbsim
+import numpy as np
 
 from cosim.compiled import jit_part, numba
+from cosim.plants.base import Channel
 from cosim.plants.fdm import M_PER_FT
 
 _RUN = "_ZN6JSBSim9FGFDMExec3RunEv"
@@ -38,18 +48,25 @@ _VTABLES = {"FGFDMExec": "_ZTVN6JSBSim9FGFDMExecE", "FGPropertyNode": "_ZTV14SGP
 """The wrapped C++ classes' virtual tables; an object's first word points 16 bytes into its table."""
 _LAYOUT = {"FGFDMExec": (40, 24), "FGPropertyNode": (32, 24)}
 """Per wrapper class: its size (bytes), and where in it the C++ object's pointer is."""
+ENV = "COSIM_JSBSIM_NATIVE"
+"""Set to 0, the channel is off (without the line on stderr)."""
+SWITCHED_OFF = f"{ENV}=0"
+"""The reason of a channel switched off by `ENV`."""
+NATIVE = Channel("native")
+"""The channel of flights whose fused ticks call JSBSim here."""
 
 
-def _library() -> ctypes.CDLL | None:
-    """The bindings' shared library, with the symbols above, or None."""
+def _library() -> tuple[ctypes.CDLL | None, str]:
+    """The bindings' shared library, with the symbols above, or None and why not."""
     path = getattr(getattr(jsbsim, "_jsbsim", None), "__file__", None)
     try:
         lib = ctypes.CDLL(path)
-        for name in (_RUN, _GET, _SET, *_VTABLES.values()):
-            getattr(lib, name)
-    except (OSError, TypeError, AttributeError):
-        return None
-    return lib
+    except (OSError, TypeError) as exc:
+        return None, f"jsbsim {jsbsim.__version__}'s library could not be loaded ({exc})"
+    for name in (_RUN, _GET, _SET, *_VTABLES.values()):
+        if not hasattr(lib, name):
+            return None, f"jsbsim {jsbsim.__version__}'s library has no symbol {name}"
+    return lib, ""
 
 
 def _read_word(address: int) -> int | None:
@@ -77,16 +94,39 @@ class _Layout:
     def address(self, wrapper) -> int | None:
         """The address of the C++ object `wrapper` (a `jsbsim.FGFDMExec` or `FGPropertyNode`) wraps, or None
         where the checks fail."""
+        return self.check(wrapper)[0]
+
+    def check(self, wrapper) -> tuple[int | None, str]:
+        """`address`, and why it is None ('' when it is not)."""
         name = type(wrapper).__name__
         size, offset = _LAYOUT.get(name, (None, None))
-        if size is None or type(wrapper).__basicsize__ != size:
-            return None
+        if size is None:
+            return None, f"a {name} is not a wrapper the channel knows"
+        actual = type(wrapper).__basicsize__
+        if actual != size:
+            return None, f"jsbsim {jsbsim.__version__}'s {name} wrapper is {actual} bytes, not {size}"
         pointer = ctypes.c_uint64.from_address(id(wrapper) + offset).value
-        return pointer if pointer and _read_word(pointer) == self._vtables[name] else None
+        if not pointer or _read_word(pointer) != self._vtables[name]:
+            return None, f"jsbsim {jsbsim.__version__}'s {name} wrapper does not point to its C++ object"
+        return pointer, ""
 
 
-_lib = _library() if numba is not None and os.environ.get("COSIM_JSBSIM_NATIVE", "1") != "0" else None
+def _off_at_import() -> str:
+    """Why the channel cannot be used in this process ('' when it can): `ENV`, numba, /proc/self/mem."""
+    if os.environ.get(ENV, "1") == "0":
+        return SWITCHED_OFF
+    if numba is None:
+        return "numba is missing"
+    if _read_word(id(_LAYOUT)) is None:  # a live object: mapped, so only an unreadable /proc/self/mem fails
+        return "/proc/self/mem cannot be read"
+    return ""
+
+
+_off = _off_at_import()
+_lib, _no_library = (None, "") if _off else _library()
+_off = _off or _no_library
 _layout = None if _lib is None else _Layout(_lib)
+_told = False  # whether the line on stderr was written (module docstring)
 
 if _layout is not None:
     import llvmlite.binding
@@ -102,15 +142,59 @@ if _layout is not None:
 
 
 def available() -> bool:
-    """Whether the compiled channel is in use (module docstring)."""
-    return _layout is not None
+    """Whether the compiled channel can be used in this process (each object's layout is checked as
+    `open_channel` finds it)."""
+    return not _reason_off()
+
+
+def _reason_off() -> str:
+    """Why the channel is off in this process ('' when it is not); `ENV` is read anew, so that setting it
+    after the import turns the channel off too (set at the import, the library was not loaded)."""
+    return SWITCHED_OFF if os.environ.get(ENV, "1") == "0" else _off
 
 
 def addresses(wrappers) -> list[int] | None:
     """The C++ addresses of `wrappers` (the bindings' objects, `JSBSimFDM.native_wrappers`), or None when
     the channel is not in use or one fails its checks."""
-    found = [_layout.address(w) for w in wrappers] if _layout is not None else [None]
-    return None if None in found else found
+    return _addresses(wrappers)[0]
+
+
+def _addresses(wrappers) -> tuple[list[int] | None, str]:
+    """`addresses`, and why they are None ('' when they are not)."""
+    reason = _reason_off()
+    if reason:
+        return None, reason
+    found = []
+    for wrapper in wrappers:
+        address, why = _layout.check(wrapper)
+        if address is None:
+            return None, f"layout check failed: {why}"
+        found.append(address)
+    return found, ""
+
+
+def open_channel(aircraft: Sequence[Sequence]) -> tuple[np.ndarray | None, Channel]:
+    """The C++ addresses (N, len(wrappers), uint64) of N aircraft's `JSBSimFDM.native_wrappers` and the
+    channel they open: `NATIVE`, else None and `bindings` with the reason, said on stderr the first time in
+    the process (not for `ENV`=0: module docstring)."""
+    rows = []
+    for wrappers in aircraft:
+        found, reason = _addresses(wrappers)
+        if found is None:
+            _tell(reason)
+            return None, Channel("bindings", reason)
+        rows.append(found)
+    return np.array(rows, dtype=np.uint64), NATIVE
+
+
+def _tell(reason: str) -> None:
+    """The line on stderr, once per process, unless the channel was switched off by `ENV`."""
+    global _told
+    if _told or reason == SWITCHED_OFF:
+        return
+    _told = True
+    print(f"cosim: JSBSim's compiled channel is off ({reason}); JSBSim is called through its Python bindings, "
+          f"slower ({ENV}=0 turns the channel off without this line)", file=sys.stderr)
 
 
 @jit_part

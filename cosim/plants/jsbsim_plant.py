@@ -19,12 +19,16 @@ from cosim.compiled import jit
 from cosim.environment.gust_tracker import speeds_rows
 from cosim.geodesy import LocalFrame, local_ned
 from cosim.observer import PLANT_FIELDS, Tick
+from cosim.plants import fdm_native
+from cosim.plants.base import Channel
 from cosim.plants.fdm import CMD_PER_SI, SAMPLED_WIDTH, FdmSample, JSBSimFDM, flight_state_rows, sampled_si
 from cosim.plants.fdm_native import fly_rows
 from cosim.units import PAPER_PER_SI, si_to_paper
 
 _AT = PLANT_FIELDS.start
 _N_SI = len(FdmSample._fields)
+TICK_BY_TICK = Channel("bindings", "the loop flew tick by tick, not in fused ticks")
+"""The channel of a flight whose ticks were not fused (`cosim.blocks.FusedFlight.for_loop`)."""
 
 
 class JSBSimPlant:
@@ -62,6 +66,15 @@ class JSBSimPlant:
         """What `telemetry` needs beside the readings: [trim airspeed m/s, home lat deg, home lon deg,
         cos(home lat), full thrust N]."""
         self._commands = np.zeros(4)
+        self.channel = TICK_BY_TICK
+        """Which way the JSBSim calls of the flight's fused ticks went (`open_channel`); the loop's own ticks
+        (the outer loop's updates, the gust's steps) call JSBSim through the bindings."""
+
+    def open_channel(self) -> np.ndarray | None:
+        """The addresses (37,) of this aircraft's JSBSim objects for the compiled channel, None where it is
+        off (`fdm_native.open_channel`); `channel` says which way the fused ticks' calls then go, and why."""
+        found, self.channel = fdm_native.open_channel([self.fdm.native_wrappers()])
+        return None if found is None else found[0]
 
     def set_input(self, u_paper: np.ndarray) -> None:
         commands_norm_into(u_paper, self.trim.u_si, self._commands)

@@ -134,6 +134,7 @@ class PaperPlant:
     """One aircraft on the paper's plant, behind `cosim.plants.base.Plant`."""
 
     name = "paper"
+    channel = None  # no JSBSim to call
 
     def __init__(self, B_lon: np.ndarray, dt_s: float, home_deg: tuple[float, float], x0: np.ndarray | None = None,
                  trim_alpha_rad: float = 0.0, trim_theta_rad: float = 0.0):
