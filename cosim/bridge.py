@@ -104,8 +104,9 @@ class Loop:
     speed: float = 0.0
     manoeuvre: str = "paper"
     fused_workspace: Callable[..., Any] | None = None
-    """Where the plant needs one, the builder of its fused ticks' workspace, handed over with the plant (on
-    JSBSim `cosim.blocks_jsbsim.JSBSimWorkspace`; `cosim.blocks`); None: the paper plant, or unfused ticks."""
+    """The builder of the fused ticks' workspace (`cosim.blocks`), handed over with a plant that needs one: on
+    JSBSim `cosim.blocks_jsbsim.JSBSimWorkspace`. None on the paper plant; a JSBSim loop without one flies tick
+    by tick."""
     _wind_sent: np.ndarray | None = field(default=None, init=False, repr=False)
     _suspect: bool = field(default=False, init=False, repr=False)  # the tick may have diverged
 
