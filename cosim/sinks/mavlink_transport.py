@@ -5,9 +5,10 @@ peer: `"IP:PORT"` for UDP and TCP, `"unix:PATH"` for a Unix socket. A UDP read i
 read is up to `READ_BYTES` of the byte stream.
 
 `send(bytes)` goes to the link's destination: the named peer (udpout, tcp, uds), the broadcast address
-(udpbcast, until `set_destination`), the accepted connection (tcpin), or nobody until `set_destination`
-names the trusted ground station (udpin, udp). It never blocks: a stream keeps at most
-`STREAM_BACKLOG_BYTES` unsent and drops whole packets beyond (counted by the caller from the return value).
+(udpbcast, until `set_destination`), the accepted connection (tcpin; once `set_destination` names the
+trusted ground station, its connection alone), or nobody until `set_destination` names it (udpin, udp).
+It never blocks: a stream keeps at most `STREAM_BACKLOG_BYTES` unsent and drops whole packets beyond
+(counted by the caller from the return value).
 
 Binding: UDP senders bind the local address that routes to their peer (127.0.0.1 for loopback);
 listeners bind the address the device string names; no socket sets SO_REUSEADDR, so no other process
@@ -74,6 +75,7 @@ class StreamTransport:
         self._listener = None
         self._conn = None
         self._peer = ""
+        self._trusted: str | None = None
         self._backlog = b""
         try:
             if device.scheme == "tcpin":
@@ -126,10 +128,11 @@ class StreamTransport:
         return data, self._peer
 
     def set_destination(self, sender: str) -> None:
-        """A stream has one peer: nothing to choose."""
+        """The trusted ground station: a later connection (tcpin) is not sent to."""
+        self._trusted = sender
 
     def send(self, data: bytes) -> bool:
-        if self._conn is None:
+        if self._conn is None or self._trusted not in (None, self._peer):
             return False
         if len(self._backlog) + len(data) > STREAM_BACKLOG_BYTES:
             self._flush()
