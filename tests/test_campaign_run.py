@@ -108,11 +108,16 @@ def reference(campaign_file) -> Path:
 
 
 def test_the_table_holds_every_flight_and_its_inputs(reference):
+    """Every flight of the campaign completes: its cases are benign for the paper's law (gusts of at most
+    15 m/s, light or moderate turbulence, winds of at most 5 m/s, airframes within 5 %), so a failure rate
+    above 0 is a broken controller, not a hard case (a law of the wrong sign diverges in every one)."""
     table = rows(reference)
-    assert [r["index"] for r in table] == list(range(12)) and {r["status"] for r in table} <= {"completed", "diverged"}
+    assert [r["index"] for r in table] == list(range(12)) and [r["status"] for r in table] == ["completed"] * 12
     assert all(2.0 <= r["gust.magnitude_mps"] <= 15.0 and r["turbulence.level"] in ("light", "moderate") for r in table)
     summary = json.loads((reference / "summary.json").read_text())
     assert summary["flights"] == 12 and len(summary["worst"]) == 5
+    block = summary["controllers"]["rise-adaptive"]
+    assert (block["completed"], block["diverged"], block["error"], block["failure_rate"]) == (12, 0, 0, 0.0)
     assert summary["worst"][0]["refly"].startswith(f"cosim fly --from-case {reference} ")
     assert (reference / "hist_rms_error.png").stat().st_size > 0 and (reference / "cases.csv").stat().st_size > 0
 
