@@ -8,10 +8,15 @@ import math
 import numpy as np
 import pytest
 
+from controller import PAPER_EXCITATION, paper_reference_model
+from cosim.analysis.holds import hold_figures
 from cosim.analysis.metrics import summarize
 from cosim.config import FlightConfig
 from cosim.environment.gust import CosineGust
 from cosim.flight import fly
+from cosim.observer import GUIDANCE_SLOTS
+from cosim.paper_data import C
+from cosim.recorder import Recording
 
 GUST = CosineGust()
 DEG = math.pi / 180.0
@@ -130,3 +135,42 @@ def test_anti_windup_brings_the_command_back_after_a_saturating_gust():
     assert delay <= 1.0
     assert excess <= 0.7 * excess_off
     assert delay_off >= delay  # without it the command stays out longer
+
+
+def _recording(n: int, dt_s: float, altitude_m, heading_rad, airspeed_mps, commands) -> Recording:
+    """A made-up hold: wings level, the given altitude, heading and airspeed per tick, and the loop's
+    guidance saying `commands` (altitude, course, airspeed)."""
+    guidance = np.zeros((n, len(GUIDANCE_SLOTS)))
+    guidance[:, GUIDANCE_SLOTS["manoeuvre"]] = 1.0  # 'hold'
+    for name, value in zip(("altitude_cmd_m", "course_cmd_rad", "airspeed_cmd_mps"), commands):
+        guidance[:, GUIDANCE_SLOTS[name]] = value
+    attitude = np.zeros((n, 3))
+    attitude[:, 2] = heading_rad
+    channels = {"t_s": np.arange(n) * dt_s, "guidance": guidance, "attitude_rad": attitude,
+                "altitude_m": np.broadcast_to(altitude_m, (n,)).astype(float),
+                "airspeed_mps": np.broadcast_to(airspeed_mps, (n,)).astype(float),
+                "e": np.zeros((n, 4)), "saturated": np.zeros((n, 4), dtype=bool)}
+    return Recording(channels)
+
+
+@pytest.mark.parametrize("excitation", [False, True], ids=["pure", "excitation"])
+def test_hold_deviations_are_measured_against_the_tasks_targets_not_the_commands(excitation):
+    """The default hold's task is 60 m, 25 m/s and the heading of the start (`cosim.flight.outer_task`). A
+    made-up 30 s hold flies 3 m above it, 0.05 rad right of the first tick's heading and 0.4 m/s fast, while
+    the loop's guidance says 70 m, 0.8 rad and 27 m/s: the figures are 3 m, 0.05 rad and 0.4 m/s, the
+    deviations from the task, whatever the commands say. Under the excitation the airspeed's target is
+    25 m/s plus the steady v of the reference model under the excitation's constant input (faded in over
+    4 pi s, so full after the settling window's start at 15 s): C (-A_m)^-1 B_m u_offset, the v slot."""
+    ref = paper_reference_model(C)
+    v_offset = (C @ np.linalg.solve(-ref.A_m, ref.B_m @ np.asarray(PAPER_EXCITATION.offset, float)))[1]
+    config = FlightConfig(manoeuvre="hold", excitation=excitation, duration_s=30.0)
+    dt, n = config.control_dt_s, config.n_ticks
+    heading = np.full(n, 0.35)
+    heading[0] = 0.3
+    airspeed = 25.4 + (v_offset if excitation else 0.0)
+    figures = hold_figures(_recording(n, dt, 63.0, heading, airspeed, (70.0, 0.8, 27.0)), config)
+    after = figures["after_gust"]  # after 15 s: the excitation's fade is over
+    for name, deviation in (("altitude_m", 3.0), ("heading_rad", 0.05), ("airspeed_mps", 0.4), ("bank_rad", 0.0)):
+        # sums of n equal terms in the period means: rounding of 1e-12 of the value
+        assert after[name]["peak"] == pytest.approx(deviation, abs=1e-9), name
+        assert after[name]["period_mean_max"] == pytest.approx(deviation, abs=1e-9), name

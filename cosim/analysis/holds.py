@@ -7,15 +7,18 @@ Windows:
 - period means: moving means over one period of the paper's excitation, 2 pi s, over windows wholly
   inside the window in question.
 
-Hold (the ticks flown in 'hold'): the period-mean and peak deviations of the altitude from the command,
-of the bank from wings level, of the heading from the held heading and of the airspeed from the command
-(25 m/s plus the excitation's mean v offset), after the gust and over the whole flight; the gust's own
+Hold (the ticks flown in 'hold'): the period-mean and peak deviations from what the task asks
+(`hold_targets`), not from the loop's commands, so that a loop that steers to the wrong place shows it: of
+the altitude from the task's `altitude_m`, of the bank from wings level, of the heading from the task's
+heading (or the start's) and of the airspeed from the task's `airspeed_mps` plus the excitation's mean v
+offset, after the gust and over the whole flight; the gust's own
 altitude dip (the dip of the hold altitude, the excitation's swing taken out, within `AFTER_GUST_S` of
 the onset, from its value at the onset); the RMS tracking errors after the gust; the share of ticks each
 input is clipped after the gust.
 
 Loiter (the ticks flown in 'loiter'): the capture, the first tick within `CAPTURE_M` of the circle; after
-the capture, the RMS and the peak radius error; after the capture and the gust, the peak altitude error.
+the capture, the RMS and the peak radius error; after the capture and the gust, the peak altitude error
+from the command (a reposition moves the loiter's altitude, and the recording keeps only the command).
 """
 
 from __future__ import annotations
@@ -24,7 +27,9 @@ import math
 
 import numpy as np
 
-from controller.outer_loop import MANOEUVRES
+from controller import paper_reference_model
+from controller.outer_loop import HOLD_EXCITATION, MANOEUVRES, ExcitationSwing
+from cosim import paper_data
 from cosim.config import FlightConfig
 from cosim.observer import GUIDANCE_SLOTS
 from cosim.recorder import Recording
@@ -53,12 +58,32 @@ def period_means(x: np.ndarray, dt_s: float) -> np.ndarray:
     return (c[n:] - c[:-n]) / n
 
 
-def _deviations(recording: Recording) -> dict[str, np.ndarray]:
-    """Per tick: altitude, bank, heading and airspeed deviations from what the hold holds (m, rad, rad, m/s)."""
-    g, att = recording["guidance"], recording["attitude_rad"]
-    heading = (att[:, 2] - g[:, _G["course_cmd_rad"]] + math.pi) % (2.0 * math.pi) - math.pi
-    return {"altitude_m": recording["altitude_m"] - g[:, _G["altitude_cmd_m"]], "bank_rad": att[:, 0],
-            "heading_rad": heading, "airspeed_mps": recording["airspeed_mps"] - g[:, _G["airspeed_cmd_mps"]]}
+def hold_targets(recording: Recording, config: FlightConfig) -> dict[str, np.ndarray]:
+    """Per tick, what the hold's task (`cosim.flight.outer_task`, which no request moves while it holds: a
+    reposition makes it a loiter) asks: its `altitude_m` (m), its heading (rad; the heading of the first
+    tick when it has none) and its `airspeed_mps` plus, under the excitation, the mean of the reference's v
+    output that the excitation's constant part adds, faded in with it (m/s, `ExcitationSwing.v_offset_at`)."""
+    from cosim.flight import outer_task  # the flight's module imports the plants: here only when asked
+
+    task, t_s = outer_task(config), recording["t_s"]
+    heading = recording["attitude_rad"][0, 2] if task.heading_rad is None else task.heading_rad
+    airspeed = np.full(len(t_s), task.airspeed_mps)
+    if config.effective_excitation:
+        swing = ExcitationSwing(paper_reference_model(paper_data.C), HOLD_EXCITATION, task.airspeed_mps)
+        fading = t_s < HOLD_EXCITATION.fade_in_s
+        airspeed[fading] += [swing.v_offset_at(t) for t in t_s[fading]]
+        airspeed[~fading] += swing.v_offset_mps
+    return {"altitude_m": np.full(len(t_s), task.altitude_m), "heading_rad": np.full(len(t_s), heading),
+            "airspeed_mps": airspeed}
+
+
+def _deviations(recording: Recording, targets: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Per tick: altitude, bank, heading and airspeed deviations from `targets` (m, rad, rad, m/s; the bank's
+    target is wings level)."""
+    att = recording["attitude_rad"]
+    heading = (att[:, 2] - targets["heading_rad"] + math.pi) % (2.0 * math.pi) - math.pi
+    return {"altitude_m": recording["altitude_m"] - targets["altitude_m"], "bank_rad": att[:, 0],
+            "heading_rad": heading, "airspeed_mps": recording["airspeed_mps"] - targets["airspeed_mps"]}
 
 
 def _band(dev: dict[str, np.ndarray], mask: np.ndarray, dt_s: float) -> dict:
@@ -80,7 +105,7 @@ def hold_figures(recording: Recording, config: FlightConfig) -> dict | None:
         return None
     start = after_gust_start_s(config)
     after = flown & (t_s > start)
-    dev = _deviations(recording)
+    dev = _deviations(recording, hold_targets(recording, config))
     e = recording["e"]
     figures = {
         "after_s": start,
@@ -114,7 +139,7 @@ def loiter_figures(recording: Recording, config: FlightConfig) -> dict | None:
                 "altitude_error_peak_m": None, "after_s": None}
     captured = flown & (np.arange(len(t_s)) >= inside[0])
     late = captured & (t_s > after_gust_start_s(config))
-    alt = _deviations(recording)["altitude_m"]
+    alt = recording["altitude_m"] - g[:, _G["altitude_cmd_m"]]
     return {
         "capture_s": float(t_s[inside[0]]),
         "radius_error_rms_m": float(np.sqrt(np.mean(radius_err[captured] ** 2))),
