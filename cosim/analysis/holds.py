@@ -11,10 +11,9 @@ Hold (the ticks flown in 'hold'): the period-mean and peak deviations from what 
 (`hold_targets`), not from the loop's commands, so that a loop that steers to the wrong place shows it: of
 the altitude from the task's `altitude_m`, of the bank from wings level, of the heading from the task's
 heading (or the start's) and of the airspeed from the task's `airspeed_mps` plus the excitation's mean v
-offset, after the gust and over the whole flight; the gust's own
-altitude dip (the dip of the hold altitude, the excitation's swing taken out, within `AFTER_GUST_S` of
-the onset, from its value at the onset); the RMS tracking errors after the gust; the share of ticks each
-input is clipped after the gust.
+offset, after the gust and over the whole flight; the gust's own altitude dip (the dip of the hold
+altitude, the excitation's swing taken out, within `AFTER_GUST_S` of the onset, from its value at the
+onset); the RMS tracking errors after the gust; the share of ticks each input is clipped after the gust.
 
 Loiter (the ticks flown in 'loiter'): the capture, the first tick within `CAPTURE_M` of the circle; after
 the capture, the RMS and the peak radius error; after the capture and the gust, the peak altitude error

@@ -3,7 +3,6 @@
 
 - p95 is the 95th percentile interpolated linearly between order statistics: numpy's default
   (`method="linear"`), Hyndman and Fan's type 7, x_(h) with h = 1 + (n - 1) 0.95 counted from 1.
-
 - Statistics are over the completed flights (a diverged flight's metrics cover only the seconds it flew);
   NaN values (a settling time that never came) are left out and counted as `n_missing`.
 - A failure is a flight that did not complete: diverged, or error (it could not fly, or its worker was lost).
