@@ -251,8 +251,9 @@ def _acks(station: Peer) -> list:
 
 def test_a_replayed_signed_packet_is_dropped(tmp_path, closing):
     """With a key, a signed PARAM_SET is served once: the same bytes again (from the station or from another
-    port, as a listener on the path would replay them) and a packet signed with an older timestamp of the
-    same stream are counted in `unsigned` and dropped; a new packet of the stream is served."""
+    port, as a listener on the path would replay them), the same bytes with another link id (the signature
+    covers it, so it no longer checks) and a packet signed with an older timestamp of the same stream are
+    counted in `unsigned` and dropped; a new packet of the stream is served."""
     (tmp_path / "key").write_text("correct horse battery staple\n")
     key = load_key(tmp_path / "key")
     sink = Sink("udpin:127.0.0.1:0", key=key)
@@ -267,13 +268,16 @@ def test_a_replayed_signed_packet_is_dropped(tmp_path, closing):
     assert captured[2] & mavlink2.MAVLINK_IFLAG_SIGNED  # a signed packet
     station.send_bytes(captured)
     listener.send_bytes(captured)
-    sink.tick_until(4)
-    assert sink.requested() == [("K_1", 200.0)] and sink.stats.unsigned == 2
-    station.codec.signing.timestamp -= 1_000  # 10 ms back: older than the stream's last packet
-    station.param_set(b"K_2", 201.0)
+    relinked = bytearray(captured)
+    relinked[-13] ^= 0x01  # the same packet on another link id: a new stream, but the signature covers it
+    listener.send_bytes(bytes(relinked))
     sink.tick_until(5)
     assert sink.requested() == [("K_1", 200.0)] and sink.stats.unsigned == 3
+    station.codec.signing.timestamp -= 1_000  # 10 ms back: older than the stream's last packet
+    station.param_set(b"K_2", 201.0)
+    sink.tick_until(6)
+    assert sink.requested() == [("K_1", 200.0)] and sink.stats.unsigned == 4
     station.codec.signing.timestamp += 2_000  # ahead again: a new packet of the stream
     station.param_set(b"K_3", 202.0)
-    sink.tick_until(6)
-    assert sink.requested() == [("K_1", 200.0), ("K_3", 202.0)] and sink.stats.unsigned == 3
+    sink.tick_until(7)
+    assert sink.requested() == [("K_1", 200.0), ("K_3", 202.0)] and sink.stats.unsigned == 4
