@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from packaging.requirements import Requirement
 
+from controller import kernel
 from cosim import fleet, fleet_jsbsim
 from cosim.campaign import work
 from cosim.campaign.schema import tomllib
@@ -25,7 +26,6 @@ from cosim.flight import fly
 from cosim.plants import fdm_native
 from cosim.plants.base import Channel
 from cosim.plants.fdm import JSBSimFDM
-from idle_observer import Idle
 
 PYPROJECT = Path(__file__).resolve().parents[1] / "pyproject.toml"
 
@@ -156,7 +156,8 @@ def test_a_failed_layout_check_is_said_once_on_stderr_and_in_every_summary(monke
 
 def test_a_flight_flown_tick_by_tick_says_bindings_without_a_line_on_stderr(monkeypatch, capsys):
     _told(monkeypatch)
-    result = fly(CALM, [Idle()])  # an observer besides the recorder: the loop flies tick by tick
+    monkeypatch.setenv(kernel.ENV_REFERENCE, "1")  # the numpy reference law: the loop flies tick by tick
+    result = fly(CALM)
     assert result.channel == Channel("bindings", "the loop flew tick by tick, not in fused ticks")
     assert not fdm_native._told and "compiled channel" not in capsys.readouterr().err
 
