@@ -22,7 +22,7 @@ without it, `default_rerun_target` spawns a viewer when a display and a viewer b
 `log_summary(text)` adds the summary document; `close()` ends the stream and stops the web viewer.
 
 Chunking: the loop hands the sink whole blocks of rows (`on_block`, no cadence: `cosim.observer.Observer`),
-which it only copies into preallocated numpy buffers (`on_tick` is one row's block). When a chunk is full
+which it only copies into a preallocated buffer of rows (`on_tick` is one row's block). When a chunk is full
 (and at `on_end`) the buffers go out with one `send_columns` call per entity (`SENDS_PER_CHUNK`, see
 `rerun_blueprint`) plus one `log` of the flown path's new segment. A chunk is `LIVE_CHUNK_S` of sim time
 in a real-time run (what a viewer shows lags by at most that and a block, `cosim.tick_ops.BLOCK_TICKS`) and
@@ -34,7 +34,6 @@ does not depend on them. The 3D pose is decimated to `POSE_RATE_HZ`.
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import re
 import shutil
@@ -54,7 +53,7 @@ import rerun as rr
 from cosim.errors import SimulationError
 from cosim.geodesy import continuous_heading_deg
 from controller.outer_loop import Guidance
-from cosim.observer import GUIDANCE_SLOTS, TICK_SLICES, GainChange, Outcome, RunInfo, Tick
+from cosim.observer import GUIDANCE_SLOTS, TICK_SLICES, TICK_WIDTH, GainChange, Outcome, RunInfo, Tick
 from cosim.sinks import rerun_blueprint as layout
 from cosim.sinks import rerun_target  # its find_viewer and has_display, looked up at each call
 from cosim.sinks.rerun_target import DEFAULT_SAVE_PATH, DEFAULT_URL, LOOPBACK, RerunTarget, port_of
@@ -153,36 +152,24 @@ def step_history(initial: Mapping[str, float], changes: Sequence[GainChange], na
 
 
 class _TickBuffer:
-    """Preallocated rows of one chunk. Slots follow `cosim.observer`; `inputs[:, :, 2:]` hold the constant limits."""
+    """Preallocated rows of one chunk, as the loop hands them (`Tick.data` and the saturation flags) from tick
+    `k0` on; the series are cut from them when the chunk is sent. `inputs` holds the constant limits."""
 
-    def __init__(self, n_rows: int, n_pose_rows: int, u_min: np.ndarray, u_max: np.ndarray) -> None:
+    def __init__(self, n_rows: int, u_min: np.ndarray, u_max: np.ndarray) -> None:
         self.n = 0
-        self.t_s = np.zeros(n_rows)
-        self.outputs = np.zeros((n_rows, 4, 3))  # [channel, (y, y_ref, y_meas)]
-        self.e = np.zeros((n_rows, 4))
+        self.k0 = 0
+        self.rows = np.zeros((n_rows, TICK_WIDTH))
+        self.saturated = np.zeros((n_rows, 4))
         self.inputs = np.zeros((n_rows, 4, 4))  # [input, (applied, commanded, min, max)]
         self.inputs[:, :, 2] = u_min
         self.inputs[:, :, 3] = u_max
         self.input_columns = [[0, 1] + [2] * bool(np.isfinite(lo)) + [3] * bool(np.isfinite(hi))
                               for lo, hi in zip(u_min, u_max)]
         """Per input, the columns sent: applied, commanded, and the limits that exist."""
-        self.saturated = np.zeros((n_rows, 4))
-        self.K = np.zeros((n_rows, 4))
-        self.beta = np.zeros((n_rows, 4))
-        self.phi_norm = np.zeros(n_rows)
-        self.attitude = np.zeros((n_rows, 5))  # [roll, pitch, yaw, alpha, beta] rad
-        self.gust = np.zeros((n_rows, 3))  # NED m/s
-        self.wind = np.zeros((n_rows, 3))  # NED m/s
-        self.flight = np.zeros((n_rows, 2))  # [airspeed_mps, altitude_m]
-        self.outer = np.zeros((n_rows, 5, 2))  # [bank, pitch, altitude, airspeed, heading] x [commanded, actual]
-        self.n_pose = 0
-        self.pose_t_s = np.zeros(n_pose_rows)
-        self.position_ned_m = np.zeros((n_pose_rows, 3))
-        self.rpy_rad = np.zeros((n_pose_rows, 3))  # [roll, pitch, yaw]
 
     @property
     def full(self) -> bool:
-        return self.n == self.t_s.shape[0]
+        return self.n == self.rows.shape[0]
 
 
 class RerunSink:
@@ -312,7 +299,7 @@ class RerunSink:
         live_ticks = max(1, round(LIVE_CHUNK_S / run.control_dt_s))
         chunk_ticks = live_ticks if run.realtime else max(live_ticks, BATCH_CHUNK_TICKS)
         self._pose_every = max(1, round(1.0 / (POSE_RATE_HZ * run.control_dt_s)))
-        self._buf = _TickBuffer(chunk_ticks, math.ceil(chunk_ticks / self._pose_every), run.u_min, run.u_max)
+        self._buf = _TickBuffer(chunk_ticks, run.u_min, run.u_max)
         self._last_point = None
         self._last_heading_deg = self._last_course_deg = None
         self._guidance[:] = 0.0
@@ -333,57 +320,26 @@ class RerunSink:
         )
 
     def on_block(self, rows: np.ndarray, saturated: np.ndarray, k0: int) -> None:
-        """Rows of ticks k0 .. (`cosim.observer.Observer`) into the chunk's buffers, a chunk sent each time
-        one is full: the chunks, and so every series and segment sent, are those of tick after tick."""
-        if self._buf is None:
+        """Rows of ticks k0 .. (`cosim.observer.Observer`) copied into the chunk's buffer, a chunk sent each
+        time one is full: the chunks, and so every series and segment sent, are those of tick after tick."""
+        buf = self._buf
+        if buf is None:
             return
         at, n = 0, rows.shape[0]
         while at < n:
-            take = min(n - at, self._buf.t_s.shape[0] - self._buf.n)
-            self._fill(rows[at:at + take], saturated[at:at + take], k0 + at)
+            if buf.n == 0:
+                buf.k0 = k0 + at
+            take = min(n - at, buf.rows.shape[0] - buf.n)
+            buf.rows[buf.n:buf.n + take] = rows[at:at + take]
+            buf.saturated[buf.n:buf.n + take] = saturated[at:at + take]
+            buf.n += take
             at += take
-            if self._buf.full:
+            if buf.full:
                 self._send_chunk()
 
     def on_tick(self, tick: Tick) -> None:
         """One tick: `on_block` of its row."""
         self.on_block(tick.data[None], tick.saturated[None], tick.k)
-
-    def _fill(self, rows: np.ndarray, saturated: np.ndarray, k0: int) -> None:
-        """Rows that fit in the chunk's buffers, from tick k0 on."""
-        buf = self._buf
-        i, j = buf.n, buf.n + rows.shape[0]
-        buf.t_s[i:j] = rows[:, _T_S]
-        out = buf.outputs[i:j]
-        out[:, :, 0] = rows[:, _Y]
-        out[:, :, 1] = rows[:, _Y_REF]
-        out[:, :, 2] = rows[:, _Y_MEAS]
-        buf.e[i:j] = rows[:, _E]
-        buf.inputs[i:j, :, 0] = rows[:, _U_APPLIED]
-        buf.inputs[i:j, :, 1] = rows[:, _U_CMD]
-        buf.saturated[i:j] = saturated
-        buf.K[i:j] = rows[:, _K]
-        buf.beta[i:j] = rows[:, _BETA]
-        buf.phi_norm[i:j] = rows[:, _PHI_NORM]
-        buf.attitude[i:j] = rows[:, _ATTITUDE]
-        buf.gust[i:j] = rows[:, _GUST]
-        buf.wind[i:j] = rows[:, _WIND]
-        buf.flight[i:j] = rows[:, _FLIGHT]
-        if self._outer:
-            guidance = rows[:, _GUIDANCE]
-            self._guidance[:] = guidance[-1]
-            buf.outer[i:j, :, 0] = guidance[:, _OUTER_COMMANDS]
-            buf.outer[i:j, :, 1] = rows[:, _OUTER_ACTUALS]
-        every = self._pose_every
-        posed = np.arange((-k0) % every, rows.shape[0], every)  # the rows of ticks k with k % every == 0
-        if posed.size:
-            p, q = buf.n_pose, buf.n_pose + posed.size
-            posed_rows = rows[posed]
-            buf.pose_t_s[p:q] = posed_rows[:, _T_S]
-            buf.position_ned_m[p:q] = posed_rows[:, _POSITION]
-            buf.rpy_rad[p:q] = posed_rows[:, _RPY]
-            buf.n_pose = q
-        buf.n = j
 
     def on_end(self, outcome: Outcome) -> None:
         rec = self._rec
@@ -469,38 +425,44 @@ class RerunSink:
         if buf is None or rec is None or buf.n == 0:
             return
         n = buf.n
-        times = [rr.TimeColumn(layout.TIMELINE, duration=buf.t_s[:n])]
+        rows = buf.rows[:n]
+        times = [rr.TimeColumn(layout.TIMELINE, duration=rows[:, _T_S])]
 
         def send(path: str, values: np.ndarray) -> None:
             rec.send_columns(path, times, rr.Scalars.columns(scalars=values))
 
+        outputs = np.stack((rows[:, _Y], rows[:, _Y_REF], rows[:, _Y_MEAS]), axis=-1)  # [channel, (y, y_ref, y_meas)]
         for j, path in enumerate(layout.OUTPUT_PATHS):
-            send(path, buf.outputs[:n, j])
-        send(layout.ERRORS_PATH, buf.e[:n])
+            send(path, outputs[:, j])
+        send(layout.ERRORS_PATH, rows[:, _E])
+        inputs = buf.inputs[:n]
+        inputs[:, :, 0] = rows[:, _U_APPLIED]
+        inputs[:, :, 1] = rows[:, _U_CMD]
         for j, path in enumerate(layout.INPUT_PATHS):
-            send(path, buf.inputs[:n, j, buf.input_columns[j]])
+            send(path, inputs[:, j, buf.input_columns[j]])
         send(layout.SATURATED_PATH, buf.saturated[:n])
-        send(layout.GAIN_K_PATH, buf.K[:n])
-        send(layout.GAIN_BETA_PATH, buf.beta[:n])
-        send(layout.PHI_NORM_PATH, buf.phi_norm[:n])
-        attitude_deg = np.degrees(buf.attitude[:n])
-        attitude_deg[:, 2] = continuous_heading_deg(buf.attitude[:n, 2], self._last_heading_deg)
+        send(layout.GAIN_K_PATH, rows[:, _K])
+        send(layout.GAIN_BETA_PATH, rows[:, _BETA])
+        send(layout.PHI_NORM_PATH, rows[:, _PHI_NORM])
+        attitude_deg = np.degrees(rows[:, _ATTITUDE])  # [roll, pitch, yaw, alpha, beta]
+        attitude_deg[:, 2] = continuous_heading_deg(rows[:, _ATTITUDE[2]], self._last_heading_deg)
         self._last_heading_deg = float(attitude_deg[-1, 2])
         for j, path in enumerate(layout.ATTITUDE_PATHS):
             send(path, attitude_deg[:, j])
-        for values, path in zip((buf.gust[:n], buf.wind[:n], buf.flight[:n, 0], buf.flight[:n, 1]),
+        for values, path in zip((rows[:, _GUST], rows[:, _WIND], rows[:, _FLIGHT[0]], rows[:, _FLIGHT[1]]),
                                 layout.ENVIRONMENT_PATHS):
             send(path, values)
         if self._outer:
-            self._send_outer(send, attitude_deg[:, 2])
-        self._send_pose()
-        self._send_loiter(buf.t_s[n - 1])
+            self._guidance[:] = rows[-1, _GUIDANCE]
+            self._send_outer(send, rows, attitude_deg[:, 2])
+        self._send_pose(rows, buf.k0)
+        self._send_loiter(float(rows[-1, _T_S]))
         buf.n = 0
 
-    def _send_outer(self, send, heading_deg: np.ndarray) -> None:
+    def _send_outer(self, send, rows: np.ndarray, heading_deg: np.ndarray) -> None:
         """The outer loop's commanded and actual series (`layout.OUTER_PATHS`), angles in degrees."""
-        outer = self._buf.outer[:self._buf.n].copy()
-        outer[:, :2] = np.degrees(outer[:, :2])
+        outer = np.stack((rows[:, _GUIDANCE][:, _OUTER_COMMANDS], rows[:, _OUTER_ACTUALS]), axis=-1)
+        outer[:, :2] = np.degrees(outer[:, :2])  # [bank, pitch, altitude, airspeed, heading] x [commanded, actual]
         outer[:, 4, 0] = continuous_heading_deg(outer[:, 4, 0], self._last_course_deg)
         outer[:, 4, 1] = heading_deg
         self._last_course_deg = float(outer[-1, 4, 0])
@@ -520,23 +482,24 @@ class RerunSink:
             g.centre_north_m, g.centre_east_m, g.radius_m, g.altitude_cmd_m)]))
         rec.log(layout.LOITER_CENTRE_PATH, rr.Points3D([[g.centre_north_m, g.centre_east_m, -g.altitude_cmd_m]]))
 
-    def _send_pose(self) -> None:
-        buf, rec = self._buf, self._rec
-        m = buf.n_pose
+    def _send_pose(self, rows: np.ndarray, k0: int) -> None:
+        """The 3D pose at the chunk's ticks k with k % `_pose_every` == 0 (`rows` from tick k0 on)."""
+        posed = rows[(-k0) % self._pose_every::self._pose_every]
+        m = posed.shape[0]
         if not m:
             return
-        rpy = buf.rpy_rad[:m]
-        times = [rr.TimeColumn(layout.TIMELINE, duration=buf.pose_t_s[:m])]
-        rec.send_columns(layout.AIRCRAFT_PATH, times, rr.Transform3D.columns(translation=buf.position_ned_m[:m]))
+        rec, position = self._rec, posed[:, _POSITION]
+        rpy = posed[:, _RPY]
+        times = [rr.TimeColumn(layout.TIMELINE, duration=posed[:, _T_S])]
+        rec.send_columns(layout.AIRCRAFT_PATH, times, rr.Transform3D.columns(translation=position))
         rec.send_columns(layout.ATTITUDE_FRAME_PATH, times,
                          rr.Transform3D.columns(quaternion=quaternions_xyzw(rpy[:, 0], rpy[:, 1], rpy[:, 2])))
-        points = buf.position_ned_m[:m]
+        points = position
         if self._last_point is not None:
             points = np.vstack([self._last_point, points])
-        rec.set_time(layout.TIMELINE, duration=buf.pose_t_s[m - 1])
+        rec.set_time(layout.TIMELINE, duration=posed[-1, _T_S])
         rec.log(layout.FLIGHT_PATH_PATH, rr.LineStrips3D([points]))
-        self._last_point = buf.position_ned_m[m - 1].copy()
-        buf.n_pose = 0
+        self._last_point = position[-1].copy()
 
 
 def _start_and_wait(argv: list[str], port: int) -> tuple[subprocess.Popen | None, str]:
