@@ -18,7 +18,7 @@ from cosim.environment.gust import CosineGust
 from cosim.flight import fly
 from cosim.observer import GUIDANCE_SLOTS, TICK_SLICES, TICK_WIDTH
 from cosim.sinks.mavlink_sink import STREAM_RATES_HZ, MavlinkSink
-from cosim.sinks.rerun_blueprint import ERRORS_PATH, OUTPUT_PATHS, TIMELINE
+from cosim.sinks.rerun_blueprint import OUTPUT_PATHS, TIMELINE
 from cosim.sinks.rerun_sink import RerunSink
 from cosim.sinks.rerun_target import RerunTarget
 from cosim.tick_ops import BLOCK_TICKS
@@ -110,15 +110,18 @@ def rrd_contents(path) -> dict:
 def test_the_rrd_holds_the_scalars_of_the_tick_by_tick_loop(config, tmp_path, monkeypatch):
     fused_rrd, reference_rrd = tmp_path / "fused.rrd", tmp_path / "reference.rrd"
     sizes = block_sizes(monkeypatch)
-    fly(config, [RerunSink(RerunTarget("save", path=fused_rrd))])
+    recording = fly(config, [RerunSink(RerunTarget("save", path=fused_rrd))]).recording
     assert max(sizes) == (BLOCK_TICKS if config.plant == "paper" else 19)  # whole blocks: rerun declares no cadence
     with monkeypatch.context() as patched:
         tick_by_tick(patched)
         fly(config, [RerunSink(RerunTarget("save", path=reference_rrd))])
     fused, reference = rrd_contents(fused_rrd), rrd_contents(reference_rrd)
     assert fused.keys() == reference.keys()
-    for path in (*OUTPUT_PATHS, ERRORS_PATH):
-        assert len(fused[(f"/{path}", "Scalars:scalars")]) == config.n_ticks  # a value at every tick
+    for j, path in enumerate(OUTPUT_PATHS):  # a value at every tick: [y, y_ref, y_meas] of the recording
+        series = fused[(f"/{path}", "Scalars:scalars")]
+        logged = np.array([series[t] for t in sorted(series)])
+        np.testing.assert_array_equal(logged, np.stack([recording[name][:, j] for name in ("y", "y_ref", "y_meas")],
+                                                       axis=1), err_msg=path)
     for key in reference:
         assert fused[key] == reference[key], key  # the same values at the same times, exactly
 
