@@ -11,8 +11,10 @@ The README's flight flies 30 s in real time on one core; the background compile 
 30 s (the README's cost section has the figures).
 
 One runs at a time per cache (a lock file in the temporary directory); a second exits at once. Its output is
-discarded. Ctrl-C in the terminal stops it along with the command that started it; once that command has
-ended it finishes alone. `COSIM_BACKGROUND_COMPILE=0` turns it off (the test suite does, but for its own test).
+discarded. It ends with the command that started it, by any path: Ctrl-C in the terminal, the command's end,
+a SIGKILL (`cosim.children`: the rule that every child process ends with its parent; what it compiled by
+then stays cached, and the next command's background compile goes on from there).
+`COSIM_BACKGROUND_COMPILE=0` turns it off (the test suite does, but for its own test).
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ def start() -> None:
     systems only (its lock and its priority are POSIX calls)."""
     if os.environ.get(ENV, "") == "0" or os.name != "posix":
         return
-    subprocess.Popen([sys.executable, "-m", "cosim.precompile"], stdin=subprocess.DEVNULL,
+    subprocess.Popen([sys.executable, "-m", "cosim.precompile", str(os.getpid())], stdin=subprocess.DEVNULL,
                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, close_fds=True)
 
 
@@ -88,7 +90,13 @@ def _only_one() -> Iterator[bool]:
         yield True
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    """`python -m cosim.precompile [PARENT_PID]`: compile every kind, ending with the process PARENT_PID (the
+    command that started it; by default the one that runs this)."""
+    from cosim.children import tie_to_parent
+
+    argv = sys.argv[1:] if argv is None else argv
+    tie_to_parent(int(argv[0]) if argv else os.getppid())
     signal.signal(signal.SIGINT, signal.default_int_handler)  # a pool's worker, which started it, ignores Ctrl-C
     os.nice(19)
     with _only_one() as mine:

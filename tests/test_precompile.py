@@ -85,7 +85,7 @@ def test_the_first_compile_of_a_command_starts_it_unless_the_environment_says_0(
 
         assert double(3) == 6 and double(1.5) == 3.0  # two compiles, one start
     assert said == [compiled.FIRST_COMPILE_NOTICE]
-    assert started == [[sys.executable, "-m", "cosim.precompile"]]
+    assert started == [[sys.executable, "-m", "cosim.precompile", str(os.getpid())]]  # tied to this process
     monkeypatch.setenv(precompile.ENV, "0")  # as the suite runs (conftest.py)
     precompile.start()
     assert len(started) == 1

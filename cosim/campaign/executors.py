@@ -27,6 +27,7 @@ import concurrent.futures as cf
 import contextlib
 import logging
 import multiprocessing
+import os
 import queue
 import re
 import signal
@@ -56,15 +57,18 @@ class Pool:
     description: str
 
 
-def _worker_main(conn, rank: int | None) -> None:
-    """A local worker: run `(fn, args)` calls from `conn` until told to stop; Ctrl-C is the parent's business.
+def _worker_main(conn, rank: int | None, parent_pid: int) -> None:
+    """A local worker: run `(fn, args)` calls from `conn` until told to stop; Ctrl-C is the parent's business,
+    and it ends when the process `parent_pid` (the pool's) ends, by any path (`cosim.children`).
     `rank` numbers the pool's workers from 0 (None: a worker started again after one died), so that their
     first chunks share a fresh install's compile (`cosim.campaign.first_compile`). The first worker (rank 0)
     says on stderr when numba first compiles, the line `cosim fly` prints
     (`cosim.compiled.first_compile_announced`), and starts the background compile of the other kinds of
     flight (`cosim.precompile`): one line says so for all of them."""
     from cosim.campaign import first_compile
+    from cosim.children import tie_to_parent
 
+    tie_to_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     first_compile.rank = rank
     conn.send("ready")
@@ -97,7 +101,10 @@ def _serve(conn) -> None:
 
 class LocalPool(cf.Executor):
     """`workers` local processes (spawned: no forked threads), each fed by one thread here. The constructor
-    returns once every worker is up, as a cluster's workers are before the first chunk."""
+    returns once every worker is up, as a cluster's workers are before the first chunk. Each worker ends with
+    this process (`cosim.children`); the first ones are started by the thread that makes the pool (the main
+    thread, in `cosim campaign` and `cosim paper`), one started again by its feeder thread, which lives until
+    `shutdown`."""
 
     def __init__(self, workers: int):
         self._context = multiprocessing.get_context("spawn")
@@ -122,7 +129,7 @@ class LocalPool(cf.Executor):
 
     def _launch(self, rank: int | None = None):
         parent, child = self._context.Pipe()
-        process = self._context.Process(target=_worker_main, args=(child, rank), daemon=True)
+        process = self._context.Process(target=_worker_main, args=(child, rank, os.getpid()), daemon=True)
         process.start()
         child.close()
         with self._lock:

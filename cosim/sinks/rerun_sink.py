@@ -10,7 +10,7 @@ without it, `default_rerun_target` spawns a viewer when a display and a viewer b
   (`rr.GrpcServerSink`), and serves the web viewer on 127.0.0.1:PORT (default 9090) from a
   `rerun --serve-web --bind 127.0.0.1` child pointed at it. `rr.serve_grpc` and `rr.serve_web_viewer`
   would bind 0.0.0.0 and take no address, hence this pair. The page is `web_url`; the data stay there
-  until `close()`.
+  until `close()`. The child ends with this process, even on SIGKILL (`cosim.children`).
 - A viewer that cannot be reached (`spawn`, `connect`) is replaced by a recording to `flight.rrd`, with one
   warning line naming `--rerun save=PATH`: the run's data are never dropped for want of a viewer. A viewer
   that was reached is also teed to a temporary file; if it goes away during the run (its window could not
@@ -49,6 +49,7 @@ from urllib.parse import quote, urlsplit
 import numpy as np
 import rerun as rr
 
+from cosim import children
 from cosim.errors import SimulationError
 from cosim.geodesy import continuous_heading_deg
 from controller.outer_loop import Guidance
@@ -122,7 +123,8 @@ def step_history(initial: Mapping[str, float], changes: Sequence[GainChange], na
                  last_k: int) -> tuple[np.ndarray, np.ndarray]:
     """Ticks `(n,)` and values `(n, len(names))` drawing gains that are constant between changes as steps:
     tick 0, then for each accepted change of one of `names` at tick k (in force from k) the ticks k - 1 (old
-    values) and k (new), then `last_k`."""
+    values) and k (new), then `last_k`. Past `cosim.records`' cap the changes between the first and the last
+    recorded ones are missing: the steps join the two with the last value recorded before the gap."""
     current = {name: float(initial[name]) for name in names}
     ticks, rows = [0], [[current[n] for n in names]]
     for change in changes:
@@ -245,7 +247,7 @@ class RerunSink:
         if not rerun_target.has_display(os.environ):
             return "no display for the rerun viewer"
         return _start_and_wait([str(viewer), "--bind", LOOPBACK, "--port", str(port_of(url)), "--expect-data-soon"],
-                               port_of(url))[1]
+                               port_of(url))[1]  # the user's window, not tied: it stays after the flight
 
     def _connect(self, rec: rr.RecordingStream, blueprint) -> None:
         """Stream to the viewer, and tee to a temporary file in case it goes away."""
@@ -284,8 +286,9 @@ class RerunSink:
             raise SimulationError("--rerun serve needs the rerun binary (it serves the web viewer); none was found")
         server = rr.GrpcServerSink(bind_ip=LOOPBACK, port=self.target.grpc_port)
         rec.set_sinks(server, default_blueprint=blueprint)
-        web, problem = _start_and_wait([str(viewer), "--serve-web", "--bind", LOOPBACK, "--web-viewer-port",
-                                        str(self.target.port), server.uri], self.target.port)
+        web, problem = _start_and_wait([str(rerun_target.binary_of(viewer)), "--serve-web", "--bind", LOOPBACK,
+                                        "--web-viewer-port", str(self.target.port), server.uri], self.target.port,
+                                       tied=True)
         if problem:
             rec.disconnect()
             raise SimulationError(f"the web viewer could not start: {problem}")
@@ -511,14 +514,16 @@ class RerunSink:
         buf.n_pose = 0
 
 
-def _start_and_wait(argv: list[str], port: int) -> tuple[subprocess.Popen | None, str]:
+def _start_and_wait(argv: list[str], port: int, tied: bool = False) -> tuple[subprocess.Popen | None, str]:
     """Start a rerun process and wait until it listens on `port` of 127.0.0.1: `(process, '')`, or `(None, why
     not)` when it exits first or `VIEWER_START_TIMEOUT_S` passes. Its output goes to a temporary file, read
     back for the reason. It runs in its own session, so a Ctrl-C meant for the flight does not stop it: a
-    native viewer outlives this process, a web viewer is stopped by `RerunSink.close`."""
+    native viewer outlives this process; a web viewer (`tied`) is stopped by `RerunSink.close`, and gets
+    SIGKILL if this process ends by a path that does not run it (`cosim.children`). Called from the main
+    thread, which lives as long as the process (the death signal follows the thread that started the child)."""
     with tempfile.TemporaryFile("w+") as log:
         process = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                   start_new_session=True)
+                                   start_new_session=True, preexec_fn=children.preexec_tied() if tied else None)
         deadline = time.monotonic() + VIEWER_START_TIMEOUT_S
         survived_from = None
         while time.monotonic() < deadline:

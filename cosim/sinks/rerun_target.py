@@ -4,6 +4,8 @@
 
 from __future__ import annotations
 
+import importlib.util
+import os
 import shutil
 import socket
 import sys
@@ -85,6 +87,25 @@ def find_viewer() -> Path | None:
         return Path(on_path)
     beside = Path(sys.executable).parent / "rerun"
     return beside if beside.is_file() else None
+
+
+def binary_of(viewer: Path) -> Path:
+    """The program `viewer` runs: pip's `rerun` on PATH is a Python launcher that starts the bundled binary
+    as its own child, which a death signal sent to the launcher would not reach (`cosim.children`); this is
+    that binary (of the rerun_cli package beside this interpreter's rerun SDK) when `viewer` is a script and
+    the binary exists, else `viewer` itself."""
+    try:
+        with open(viewer, "rb") as program:
+            if program.read(2) != b"#!":
+                return viewer
+    except OSError:
+        return viewer
+    spec = importlib.util.find_spec("rerun_cli")
+    for folder in (spec.submodule_search_locations or []) if spec is not None else []:
+        bundled = Path(folder) / ("rerun.exe" if sys.platform.startswith("win") else "rerun")
+        if bundled.is_file() and os.access(bundled, os.X_OK):
+            return bundled
+    return viewer
 
 
 def port_of(url: str) -> int | None:
