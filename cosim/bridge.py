@@ -157,7 +157,9 @@ class Loop:
                           gain_changes=tuple(self.gains.changes),
                           refused_unrecorded=self.gains.refused_unrecorded,
                           repositions=tuple(self.tasks.changes),
-                          repositions_unrecorded=self.tasks.refused_unrecorded)
+                          repositions_unrecorded=self.tasks.refused_unrecorded,
+                          accepted_unrecorded=self.gains.accepted_unrecorded,
+                          repositions_accepted_unrecorded=self.tasks.accepted_unrecorded)
         _finish(self.observers, outcome)
         return outcome
 

@@ -29,9 +29,9 @@ The bounds travel as float32 (`PARAM_VALUE`), so each is rounded inwards to a fl
 that sets the bound it was shown gets it. Only requests are checked: the starting gains are the
 configuration's, whatever the rate (the paper's K = 300 is above K's bound below 304 Hz).
 
-Records: every request becomes a `GainChange` (tick, name, asked, before, after, outcome, sender). All
-accepted ones are kept (each is a change of the flight); refused ones are kept up to `MAX_REFUSED_RECORDS`
-and counted after that (`refused_unrecorded`; `cosim.records`).
+Records: every request becomes a `GainChange` (tick, name, asked, before, after, outcome, sender). Of the
+accepted ones and of the refused ones, the first and the last `RECORDS_KEPT` are kept and those in between
+counted (`accepted_unrecorded`, `refused_unrecorded`; `cosim.records`).
 """
 
 from __future__ import annotations

@@ -166,8 +166,9 @@ Status = Literal["completed", "diverged", "interrupted"]
 
 @dataclass(frozen=True)
 class Outcome:
-    """How the run ended, and the gain requests and repositions made during it (refused ones past the cap
-    only counted)."""
+    """How the run ended, and the gain requests and repositions made during it, as `cosim.records` keeps
+    them: of each kind (accepted, refused) the first and the last `RECORDS_KEPT`, those in between counted in
+    the `*_unrecorded` fields."""
 
     status: Status
     message: str
@@ -176,6 +177,10 @@ class Outcome:
     refused_unrecorded: int = 0
     repositions: tuple[Reposition, ...] = ()
     repositions_unrecorded: int = 0
+    """Refused repositions counted, not kept."""
+    accepted_unrecorded: int = 0
+    """Accepted gain changes counted, not kept."""
+    repositions_accepted_unrecorded: int = 0
 
 
 class Observer(Protocol):

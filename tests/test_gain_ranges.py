@@ -1,5 +1,5 @@
 """Gain ranges: derived at the running controller rate, every bound accepted and the float32 just past it
-refused, and the records of requests (value asked, before, after, outcome, sender; refused ones capped)."""
+refused, and the records of requests (value asked, before, after, outcome, sender; each kind capped)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 from controller import RiseGains
 from cosim.gains import (LOOP_GAIN_LIMIT, ControllerGains, gain_ranges,
                          nominal_input_gain)
-from cosim.records import MAX_REFUSED_RECORDS
+from cosim.records import RECORDS_KEPT
 
 NAMES = [f"{p}_{i}" for p in ("K", "BETA", "LAMBDA") for i in range(1, 5)] + ["GAMMA"]
 SIGMA = nominal_input_gain()
@@ -64,11 +64,11 @@ def test_non_numbers_denormals_and_huge_values_are_refused(bad):
 def test_records_hold_the_request_and_refused_ones_are_capped():
     gains = ControllerGains(RiseGains.paper(), gain_ranges(1e-3, SIGMA))
     gains.request("K_1", 250.0, "255/190@127.0.0.1:14550")
-    for i in range(MAX_REFUSED_RECORDS + 5):
+    for i in range(2 * RECORDS_KEPT + 5):
         gains.request("BETA_2", 1e30, "255/190@127.0.0.1:14550")
     gains.apply(7)
     accepted, *refused = gains.changes
     assert (accepted.k, accepted.name, accepted.asked, accepted.before, accepted.after, accepted.outcome,
             accepted.sender) == (7, "K_1", 250.0, 300.0, 250.0, "accepted", "255/190@127.0.0.1:14550")
-    assert len(refused) == MAX_REFUSED_RECORDS and gains.refused_unrecorded == 5
+    assert len(refused) == 2 * RECORDS_KEPT and gains.refused_unrecorded == 5
     assert all((c.asked, c.before, c.after, c.outcome) == (1e30, 81.0, 81.0, "refused") for c in refused)

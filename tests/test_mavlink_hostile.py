@@ -19,6 +19,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 from cosim.analysis.metrics import summarize
 from cosim.config import FlightConfig
 from cosim.flight import fly
+from cosim.records import RECORDS_KEPT
 from cosim.sinks.mavlink_sink import MAX_MESSAGES_PER_TICK, MavlinkSink
 from test_mavlink_sink import GroundStation, PeerAction, garbage_datagrams
 
@@ -79,7 +80,8 @@ def resident_bytes() -> int:
 
 def comparable(summary: dict) -> dict:
     return {k: v for k, v in summary.items() if k not in WALL_FIELDS + (
-        "gain_changes", "refused_gain_changes_unrecorded", "repositions", "refused_repositions_unrecorded")}
+        "gain_changes", "refused_gain_changes_unrecorded", "repositions", "refused_repositions_unrecorded",
+        "accepted_gain_changes_unrecorded", "accepted_repositions_unrecorded")}
 
 
 def test_a_hostile_peer_changes_nothing_and_is_counted():
@@ -121,7 +123,8 @@ def test_a_hostile_peer_changes_nothing_and_is_counted():
     # into nothing handled (a valid CRC by chance is ~1e-5 per datagram, and it would also need our target)
     assert stats.refused == attack.sets + commands
     recorded = len(attacked["gain_changes"]) + attacked["refused_gain_changes_unrecorded"]
-    assert recorded == attack.sets and len(attacked["gain_changes"]) == 20
+    assert recorded == attack.sets and len(attacked["gain_changes"]) == 2 * RECORDS_KEPT  # the first and last
     # the DO_REPOSITIONs (lat, lon 0, 0: 9000 km from home) are refused, and their records bounded likewise
-    assert not any(r["accepted"] for r in attacked["repositions"]) and len(attacked["repositions"]) == 20
+    assert not any(r["accepted"] for r in attacked["repositions"])
+    assert len(attacked["repositions"]) == 2 * RECORDS_KEPT
     assert peak - before < 20e6  # the bound on memory growth under the flood

@@ -28,6 +28,7 @@ from controller.outer_loop import MANOEUVRES
 from cosim.config import FlightConfig
 from cosim.observer import GUIDANCE_SLOTS
 from cosim.recorder import Recording
+from cosim.records import unrecorded_note
 from cosim.slots import INPUT_NAMES, OUTPUT_NAMES
 
 AFTER_GUST_S = 5.0
@@ -154,8 +155,10 @@ def outer_lines(summary: dict) -> list[str]:
             lines.append(f"loiter: captured at {loiter['capture_s']:.1f} s; radius error RMS "
                          f"{loiter['radius_error_rms_m']:.2f} m, peak {loiter['radius_error_peak_m']:.2f} m; "
                          f"altitude error peak {alt_text} m after {loiter['after_s']:.1f} s")
-    repositions, unrecorded = summary["repositions"], summary["refused_repositions_unrecorded"]
-    if repositions or unrecorded:
+    repositions = summary["repositions"]
+    if repositions:  # the first requests of each kind are always recorded
+        refused, flown = summary["refused_repositions_unrecorded"], summary["accepted_repositions_unrecorded"]
         accepted = sum(r["accepted"] for r in repositions)
-        lines.append(f"repositions: {accepted} flown, {len(repositions) - accepted + unrecorded} refused")
+        lines.append(f"repositions: {accepted + flown} flown, {len(repositions) - accepted + refused} refused"
+                     + unrecorded_note(flown + refused))
     return lines

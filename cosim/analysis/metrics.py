@@ -33,6 +33,7 @@ from cosim.analysis.holds import hold_figures, loiter_figures, outer_lines
 from cosim.config import FlightConfig
 from cosim.observer import Outcome
 from cosim.recorder import Recording
+from cosim.records import unrecorded_note
 from cosim.slots import INPUT_NAMES, OUTPUT_NAMES
 
 
@@ -144,6 +145,8 @@ def _summary(config: FlightConfig, outcome: Outcome, n_ticks: int, wall_s: float
         "refused_gain_changes_unrecorded": outcome.refused_unrecorded,
         "repositions": [vars(r) for r in outcome.repositions],
         "refused_repositions_unrecorded": outcome.repositions_unrecorded,
+        "accepted_gain_changes_unrecorded": outcome.accepted_unrecorded,
+        "accepted_repositions_unrecorded": outcome.repositions_accepted_unrecorded,
         "hold": None,
         "loiter": None,
     }
@@ -324,11 +327,14 @@ def _envelope_lines(summary: dict) -> list[str]:
 
 def _gain_request_lines(summary: dict) -> list[str]:
     changes = summary["gain_changes"]
-    if not (changes or summary["refused_gain_changes_unrecorded"]):
+    if not changes:  # every count is 0: the first requests of each kind are always recorded
         return []
     accepted = sum(c["outcome"] == "accepted" for c in changes)
-    return [f"gain requests: {accepted} accepted, "
-            f"{len(changes) - accepted + summary['refused_gain_changes_unrecorded']} refused"]
+    return [f"gain requests: {accepted + summary['accepted_gain_changes_unrecorded']} accepted, "
+            f"{len(changes) - accepted + summary['refused_gain_changes_unrecorded']} refused"
+            + unrecorded_note(summary["accepted_gain_changes_unrecorded"]
+                               + summary["refused_gain_changes_unrecorded"])]
+
 
 
 def _mavlink_lines(summary: dict) -> list[str]:

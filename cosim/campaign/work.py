@@ -29,7 +29,8 @@ from cosim.config import FlightConfig
 
 NOT_METRICS = ("status", "message", "manoeuvre", "excitation", "steady_window_s", "gust_start_s", "settle_bounds",
                "envelope.bounds", "gain_changes", "refused_gain_changes_unrecorded", "repositions",
-               "refused_repositions_unrecorded", "realtime_factor", "hold.after_s", "loiter.after_s")
+               "refused_repositions_unrecorded", "accepted_gain_changes_unrecorded",
+               "accepted_repositions_unrecorded", "realtime_factor", "hold.after_s", "loiter.after_s")
 """Summary entries (dotted paths) that are settings, constants or ground-station records, not results."""
 
 
