@@ -112,7 +112,7 @@ class Loop:
                        control_dt_s=self.control_dt_s, fdm_dt_s=p.dt_s, n_ticks=self.n_ticks,
                        u_min=p.u_min, u_max=p.u_max, gains=self.gains, realtime=self.speed > 0,
                        home_lat_deg=p.home_lat_deg, home_lon_deg=p.home_lon_deg, home_alt_m=p.home_alt_m,
-                       manoeuvre=self.manoeuvre, tasks=self.tasks)
+                       manoeuvre=self.manoeuvre, tasks=self.tasks, speed=self.speed)
 
     def run(self, progress=None) -> Outcome:
         """Fly all ticks; `progress(k)` is called every tick when given. Returns how the run ended."""

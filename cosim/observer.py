@@ -159,6 +159,8 @@ class RunInfo:
     """The manoeuvre flown at the start (`controller.outer_loop.MANOEUVRES`)."""
     tasks: TaskRequests | None = None
     """Where a ground station may reposition the outer loop's task (None: nowhere)."""
+    speed: float = 0.0
+    """The pacing: sim seconds per wall second (1 real time), 0 as fast as possible (`realtime` is speed > 0)."""
 
 
 Status = Literal["completed", "diverged", "interrupted"]

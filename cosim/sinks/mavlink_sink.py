@@ -37,8 +37,15 @@ packet must carry a valid signature (unsigned ones, and forged or replayed ones,
 `unsigned` and dropped), from any address; telemetry is signed and goes to the named peer or to the
 sender of the first signed GCS heartbeat.
 
-Incoming traffic is read without blocking on every tick: at most `MAX_READS_PER_TICK` reads and
-`MAX_MESSAGES_PER_TICK` trusted messages (the rest are counted in `over_budget`):
+Incoming traffic is read without blocking on every call of the sink (today one per tick), within a budget:
+per tick covered, at most `MAX_READS_PER_TICK` reads and `MAX_MESSAGES_PER_TICK` trusted messages, and in a
+paced run at most `POLL_SHARE` of the wall time the call is given (its ticks' sim time over the speed,
+`poll_allowance_s`), on average: the wall time a call's reading takes beyond its allowance (one read and its
+parse cannot be cut short) is a debt the next calls repay by reading less, or nothing, so that a flood can
+slow neither the loop nor real time. A run as fast as possible has the read and message caps only, so its
+counts do not depend on the machine. What is shed is counted in `over_budget`: the trusted messages past a
+cap or the time, and the datagrams left unread that the kernel then dropped (`mavlink_transport`'s
+`dropped`; a stream link drops nothing: its peer waits). Then:
 - PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET: see `cosim.sinks.mavlink_params`; a list goes out
   `PARAMS_PER_TICK` per tick, and a new request starts it again.
 - COMMAND_LONG / COMMAND_INT: `cosim.sinks.mavlink_commands` (a table of handlers; unknown commands
@@ -52,7 +59,8 @@ Incoming traffic is read without blocking on every tick: at most `MAX_READS_PER_
   cannot be checked), are counted in `unparseable`; a UDP datagram is
   parsed on its own, so bytes left over from a garbled one never swallow the next.
 
-Counters (`MavlinkStats`): `received` = `handled` + `untrusted` + `unsigned` + `over_budget`; `refused`
+Counters (`MavlinkStats`): `received` = `handled` + `untrusted` + `unsigned` + `over_budget` (a datagram
+the kernel dropped counts once in `received` and in `over_budget`: its messages are never known); `refused`
 counts the handled writes that were refused (a PARAM_SET outside its range or of a read-only bound, a
 command not ACCEPTED); `sent` the messages that left.
 
@@ -65,6 +73,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink2
@@ -99,6 +108,11 @@ ERROR_NAMES = tuple(f"E_{symbol.upper()}" for symbol in OUTPUT_SYMBOLS)
 
 MAX_READS_PER_TICK = 8
 MAX_MESSAGES_PER_TICK = 32
+POLL_SHARE = 0.1
+"""The share of a call's wall time that incoming traffic may take on average in a paced run: a ground
+station's traffic (tens of messages a second, each handled in a small part of a tick) fits many times over,
+and the rest of the period is left to the flight's ticks and to the other processes of a shared machine (a
+quarter, tried under the issue's flood on a loaded machine, still lost real time)."""
 PARAMS_PER_TICK = 8
 SENSORS = (
     mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO
@@ -127,6 +141,12 @@ def parse_mavlink_url(text: str) -> str | None:
     """The `--mavlink URL|off` value: None for 'off', else the device string, checked (`parse_device`)."""
     device = parse_device(text)
     return None if device is None else device.text
+
+
+def poll_allowance_s(n_ticks: int, control_dt_s: float, speed: float) -> float:
+    """Wall time [s] the incoming traffic of a call covering `n_ticks` ticks may take: `POLL_SHARE` of the
+    wall time the call is given, `n_ticks * control_dt_s / speed`; unbounded (inf) as fast as possible."""
+    return math.inf if speed <= 0 else POLL_SHARE * n_ticks * control_dt_s / speed
 
 
 def period_ticks(rate_hz: float, control_dt_s: float) -> int:
@@ -219,6 +239,9 @@ class MavlinkSink:
         self._run: RunInfo | None = None
         self._tick = Tick()
         self._said: tuple | None = None
+        self._allowance_s = 0.0
+        """Wall time the next poll may take [s]; below 0 after an overrun, a debt (module docstring)."""
+        self._dropped_seen = 0
 
     # --- Observer -------------------------------------------------------------------------------
 
@@ -229,6 +252,8 @@ class MavlinkSink:
         self._param_next = None
         self._said = None
         self._statustext_id = 0
+        self._allowance_s = 0.0
+        self._dropped_seen = 0
         outer = run.manoeuvre != "paper"
         self._streams = tuple(
             (period_ticks(rate_hz, run.control_dt_s), self._senders[name]) for name, rate_hz in STREAM_RATES_HZ
@@ -378,9 +403,27 @@ class MavlinkSink:
 
     # --- incoming -------------------------------------------------------------------------------
 
-    def _poll(self) -> None:
-        budget = MAX_MESSAGES_PER_TICK
-        for _ in range(MAX_READS_PER_TICK):
+    def _poll(self, n_ticks: int = 1) -> None:
+        """Read and handle incoming traffic within the budget of a call covering `n_ticks` ticks."""
+        share = poll_allowance_s(n_ticks, self._run.control_dt_s, self._run.speed)
+        self._allowance_s = min(self._allowance_s + share, share)  # a debt is carried, unused time not saved
+        if self._allowance_s <= 0:
+            return
+        start = time.perf_counter()
+        deadline = start + self._allowance_s
+        try:
+            self._read(MAX_READS_PER_TICK * n_ticks, MAX_MESSAGES_PER_TICK * n_ticks, deadline)
+        finally:
+            self._allowance_s -= time.perf_counter() - start
+            dropped = self._link.dropped - self._dropped_seen
+            self._dropped_seen += dropped
+            self.stats.received += dropped
+            self.stats.over_budget += dropped
+
+    def _read(self, reads: int, messages: int, deadline: float) -> None:
+        for _ in range(reads):
+            if time.perf_counter() >= deadline:
+                return
             read = self._link.receive()
             if read is None:
                 return
@@ -389,10 +432,10 @@ class MavlinkSink:
                 self.stats.received += 1
                 if not self._trusted(message, sender):
                     continue
-                if budget == 0:
+                if messages == 0 or time.perf_counter() >= deadline:
                     self.stats.over_budget += 1
                     continue
-                budget -= 1
+                messages -= 1
                 self.stats.handled += 1
                 self._handle(message, sender)
 

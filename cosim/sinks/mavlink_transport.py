@@ -4,6 +4,11 @@
 peer: `"IP:PORT"` for UDP and TCP, `"unix:PATH"` for a Unix socket. A UDP read is one datagram; a stream
 read is up to `READ_BYTES` of the byte stream.
 
+`dropped` counts the datagrams the kernel dropped because they were left unread while the socket's receive
+buffer was full (Linux: `SO_RXQ_OVFL`, the count each read datagram carries of the drops before it was
+queued, so drops after the last datagram read are not known; 0 where the option is missing). A stream
+drops nothing: what is left unread waits in the socket, and the peer's sends wait when it is full.
+
 `send(bytes)` goes to the link's destination: the named peer (udpout, tcp, uds), the broadcast address
 (udpbcast, until `set_destination`), the accepted connection (tcpin), or nobody until `set_destination`
 names the trusted ground station (udpin, udp). It never blocks: a stream keeps at most
@@ -18,13 +23,17 @@ the next connection.
 from __future__ import annotations
 
 import socket
+import sys
 
 from cosim.errors import SimulationError
 from cosim.sinks.mavlink_device import Device, sender_name as _name
 
 READ_BYTES = 65535
+SO_RXQ_OVFL = getattr(socket, "SO_RXQ_OVFL", 40)
+"""The socket option (asm-generic/socket.h: 40; Python does not name it); refused where it does not exist."""
 STREAM_BACKLOG_BYTES = 65536
 CONNECT_TIMEOUT_S = 2.0
+_DROPS_SPACE = socket.CMSG_SPACE(4) if hasattr(socket, "CMSG_SPACE") else 0
 
 
 class DatagramTransport:
@@ -42,12 +51,24 @@ class DatagramTransport:
         sock.setblocking(False)
         self._destination = None if device.listening else device.address
         self.local_address = _name(sock.getsockname())
+        self.dropped = 0
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, SO_RXQ_OVFL, 1)
+            self._counts_drops = hasattr(sock, "recvmsg")
+        except OSError:
+            self._counts_drops = False
 
     def receive(self) -> tuple[bytes, str] | None:
         try:
-            data, address = self._sock.recvfrom(READ_BYTES)
+            if not self._counts_drops:
+                data, address = self._sock.recvfrom(READ_BYTES)
+                return data, _name(address)
+            data, ancillary, _, address = self._sock.recvmsg(READ_BYTES, _DROPS_SPACE)
         except OSError:  # nothing waiting (or an ICMP error from an earlier send)
             return None
+        for level, kind, value in ancillary:
+            if level == socket.SOL_SOCKET and kind == SO_RXQ_OVFL and len(value) >= 4:
+                self.dropped = max(self.dropped, int.from_bytes(value[:4], sys.byteorder))
         return data, _name(address)
 
     def set_destination(self, sender: str) -> None:
@@ -69,6 +90,9 @@ class DatagramTransport:
 
 class StreamTransport:
     """TCP client (tcp), TCP server (tcpin, one connection at a time), Unix socket client (uds, unix)."""
+
+    dropped = 0
+    """A stream drops nothing (module docstring)."""
 
     def __init__(self, device: Device):
         self._listener = None
