@@ -1,6 +1,6 @@
 """Every child process ends with cosim, even when cosim gets SIGKILL (`cosim.children`): the web server of
-`--rerun serve` lets go of its port, a local pool's busy workers exit, and the fallback for systems without
-prctl (a thread that watches the parent) does the same.
+`--rerun serve` lets go of its port, the busy workers of a local pool and of a Dask LocalCluster exit, and
+the fallback for systems without prctl (a thread that watches the parent) does the same.
 
 The 2 s bound is the issue's: a death signal arrives at once, the fallback polls every 0.2 s, and the rest is
 the scheduling of a loaded machine."""
@@ -136,6 +136,38 @@ def test_a_killed_pool_owner_leaves_no_busy_worker_behind():
         owner.kill()
         owner.wait(timeout=10)
         print(f"pool workers gone {_wait_gone(workers, GONE_WITHIN_S):.3f} s after their owner's SIGKILL")
+    finally:
+        if owner.poll() is None:
+            owner.kill()
+            owner.wait()
+
+
+DASK = textwrap.dedent("""
+    import os, time
+    from cosim.campaign.executors import open_pool
+
+    with open_pool("dask", None, 2) as pool:
+        futures = [pool.executor.submit(time.sleep, 600) for _ in range(2)]
+        time.sleep(1.0)
+        client = pool.executor._client
+        print(" ".join(str(pid) for pid in client.run(os.getpid).values()), flush=True)
+        time.sleep(600)
+""")
+
+
+@linux_only
+@pytest.mark.slow
+def test_a_killed_dask_cluster_owner_leaves_no_worker_behind():
+    """distributed ties a LocalCluster's worker processes itself (`cosim.children`): checked, not assumed."""
+    pytest.importorskip("distributed")
+    owner = subprocess.Popen([sys.executable, "-c", DASK], stdout=subprocess.PIPE, text=True)
+    try:
+        workers = [int(pid) for pid in owner.stdout.readline().split()]
+        assert len(workers) == 2 and not any(_gone(pid) for pid in workers)
+        assert set(workers) <= set(_children_of(owner.pid))  # the cluster's processes are its children
+        owner.kill()
+        owner.wait(timeout=10)
+        print(f"Dask workers gone {_wait_gone(workers, GONE_WITHIN_S):.3f} s after their owner's SIGKILL")
     finally:
         if owner.poll() is None:
             owner.kill()

@@ -90,3 +90,26 @@ def test_a_real_time_flight_keeps_real_time_under_a_flood():
     assert abs(flooded.wall_s / DURATION_S - 1.0) <= REALTIME_TOLERANCE
     assert comparable(summarize(flooded.recording, config, flooded.wall_s)) == \
         comparable(summarize(calm.recording, config, calm.wall_s))
+
+
+def test_the_datagrams_the_kernel_drops_unread_are_counted():
+    """A burst larger than the socket's receive buffer, left unread: what is read and what the kernel counts
+    as dropped add up to what was sent (loopback UDP loses nothing on the way; Linux only)."""
+    from cosim.sinks.mavlink_device import parse_device
+    from cosim.sinks.mavlink_transport import DatagramTransport
+
+    link = DatagramTransport(parse_device("udpin:127.0.0.1:0"))
+    if not link._counts_drops:
+        pytest.skip("no SO_RXQ_OVFL here: drops are not counted (mavlink_transport's stated limit)")
+    host, port = link.local_address.rsplit(":", 1)
+    sent = 20_000  # ~0.3 kB each in a ~0.2 MB buffer: most are dropped
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as peer:
+        for i in range(sent):
+            peer.sendto(bytes(300), (host, int(port)))
+        read = 0
+        while link.receive() is not None:
+            read += 1
+        peer.sendto(b"last", (host, int(port)))  # it carries the count of the drops before it
+        assert link.receive() is not None
+    link.close()
+    assert link.dropped > 0 and read + 1 + link.dropped == sent + 1

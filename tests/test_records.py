@@ -99,3 +99,15 @@ def test_memory_held_by_the_records_stays_flat():
         tracemalloc.stop()
     assert abs(late - early) < 4096, (early, late)
     assert len(tasks.changes) == 4 * N
+
+
+def test_the_summary_lines_count_the_unrecorded_requests():
+    from cosim.analysis.holds import outer_lines
+    from cosim.analysis.metrics import _gain_request_lines
+
+    kept = [{"outcome": "accepted"}] * 40 + [{"outcome": "refused"}] * 3
+    summary = {"gain_changes": kept, "accepted_gain_changes_unrecorded": 960, "refused_gain_changes_unrecorded": 0,
+               "hold": None, "loiter": None, "repositions": [{"accepted": True}] * 40 + [{"accepted": False}] * 40,
+               "accepted_repositions_unrecorded": 2418, "refused_repositions_unrecorded": 7}
+    assert _gain_request_lines(summary) == ["gain requests: 1000 accepted, 3 refused (960 counted, not recorded)"]
+    assert outer_lines(summary) == ["repositions: 2458 flown, 47 refused (2425 counted, not recorded)"]
