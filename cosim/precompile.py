@@ -43,7 +43,8 @@ def announcer(write: Callable[[str], None]) -> Callable[[str], None]:
 
 def start() -> None:
     """Start the background compile (module docstring), unless the environment sets `ENV` to 0; on POSIX
-    systems only (its lock and its priority are POSIX calls)."""
+    systems only (its lock and its priority are POSIX calls). Called by the thread that compiles, the main
+    thread of every command and of a pool's worker, which lives as long as its process (`cosim.children`)."""
     if os.environ.get(ENV, "") == "0" or os.name != "posix":
         return
     subprocess.Popen([sys.executable, "-m", "cosim.precompile", str(os.getpid())], stdin=subprocess.DEVNULL,

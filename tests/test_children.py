@@ -114,6 +114,23 @@ def test_a_killed_cosim_leaves_no_web_server_behind(tmp_path):
             cosim.wait()
 
 
+def _kill_owner(code: str) -> tuple[list[str], float]:
+    """Run `code` in an owner process that prints one line (its children's pids first), SIGKILL the owner,
+    and return the line's words and how long its children took to be gone (at most `GONE_WITHIN_S`)."""
+    owner = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        words = owner.stdout.readline().split()
+        pids = [int(word) for word in words if word.isdigit()]
+        assert pids and not any(_gone(pid) for pid in pids) and set(pids) <= set(_children_of(owner.pid))
+        owner.kill()
+        owner.wait(timeout=10)
+        return words, _wait_gone(pids, GONE_WITHIN_S)
+    finally:
+        if owner.poll() is None:
+            owner.kill()
+            owner.wait()
+
+
 POOL = textwrap.dedent("""
     import sys, time
     from cosim.campaign.executors import LocalPool
@@ -129,17 +146,9 @@ POOL = textwrap.dedent("""
 @linux_only
 @pytest.mark.slow
 def test_a_killed_pool_owner_leaves_no_busy_worker_behind():
-    owner = subprocess.Popen([sys.executable, "-c", POOL], stdout=subprocess.PIPE, text=True)
-    try:
-        workers = [int(pid) for pid in owner.stdout.readline().split()]
-        assert len(workers) == 2 and not any(_gone(pid) for pid in workers)
-        owner.kill()
-        owner.wait(timeout=10)
-        print(f"pool workers gone {_wait_gone(workers, GONE_WITHIN_S):.3f} s after their owner's SIGKILL")
-    finally:
-        if owner.poll() is None:
-            owner.kill()
-            owner.wait()
+    workers, took = _kill_owner(POOL)
+    assert len(workers) == 2
+    print(f"pool workers gone {took:.3f} s after their owner's SIGKILL")
 
 
 DASK = textwrap.dedent("""
@@ -160,18 +169,9 @@ DASK = textwrap.dedent("""
 def test_a_killed_dask_cluster_owner_leaves_no_worker_behind():
     """distributed ties a LocalCluster's worker processes itself (`cosim.children`): checked, not assumed."""
     pytest.importorskip("distributed")
-    owner = subprocess.Popen([sys.executable, "-c", DASK], stdout=subprocess.PIPE, text=True)
-    try:
-        workers = [int(pid) for pid in owner.stdout.readline().split()]
-        assert len(workers) == 2 and not any(_gone(pid) for pid in workers)
-        assert set(workers) <= set(_children_of(owner.pid))  # the cluster's processes are its children
-        owner.kill()
-        owner.wait(timeout=10)
-        print(f"Dask workers gone {_wait_gone(workers, GONE_WITHIN_S):.3f} s after their owner's SIGKILL")
-    finally:
-        if owner.poll() is None:
-            owner.kill()
-            owner.wait()
+    workers, took = _kill_owner(DASK)
+    assert len(workers) == 2
+    print(f"Dask workers gone {took:.3f} s after their owner's SIGKILL")
 
 
 TIED_CHILD = textwrap.dedent("""
@@ -188,18 +188,8 @@ TIED_CHILD = textwrap.dedent("""
 def test_a_tied_python_child_ends_with_its_killed_parent(prctl, how):
     if how == "prctl" and children._PRCTL is None:
         pytest.skip("no prctl here")
-    parent = subprocess.Popen([sys.executable, "-c", TIED_CHILD.format(prctl=prctl)], stdout=subprocess.PIPE,
-                              text=True)
-    try:
-        pid, said = parent.stdout.readline().split()
-        assert said == how
-        parent.kill()
-        parent.wait(timeout=10)
-        _wait_gone([int(pid)], GONE_WITHIN_S)
-    finally:
-        if parent.poll() is None:
-            parent.kill()
-            parent.wait()
+    (_, said), _ = _kill_owner(TIED_CHILD.format(prctl=prctl))
+    assert said == how
 
 
 def test_a_child_whose_parent_died_before_it_was_tied_ends_at_once():

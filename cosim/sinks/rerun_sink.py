@@ -246,7 +246,8 @@ class RerunSink:
             return "no rerun viewer binary found"
         if not rerun_target.has_display(os.environ):
             return "no display for the rerun viewer"
-        return _start_and_wait([str(viewer), "--bind", LOOPBACK, "--port", str(port_of(url)), "--expect-data-soon"],
+        return _start_and_wait([str(rerun_target.binary_of(viewer)), "--bind", LOOPBACK, "--port", str(port_of(url)),
+                                "--expect-data-soon"],
                                port_of(url))[1]  # the user's window, not tied: it stays after the flight
 
     def _connect(self, rec: rr.RecordingStream, blueprint) -> None:
