@@ -1,7 +1,13 @@
-"""Pacing under a flood (`cosim.sinks.mavlink_sink`'s poll budget): a real-time flight keeps real time while
-its trusted ground station floods it with invalid datagrams and a second port with valid PARAM_SETs, at the
-rates of the issue that found the slip (25,500 and 3,200 a second, from another process); what is shed is
-counted in `over_budget`, and the tracking figures are the calm flight's."""
+"""Pacing under a flood (`cosim.sinks.mavlink_sink`'s poll budget): a real-time JSBSim flight keeps real time
+while its trusted ground station floods it with invalid datagrams (random bytes after a MAVLink magic, up to
+1400 bytes: one Ethernet frame) and a second port with valid PARAM_SETs, at the rates of the issue that found
+the slip (25,500 and 3,200 a second, from another process); what is shed is counted in `over_budget`, and
+the tracking figures are the calm flight's. (Without the budget this flight took 2.2 times real time.)
+
+The sender runs at a lower CPU priority (nice 10): a flood comes from another machine or process, and on a
+machine shared with other work the sender's own CPU time (and the kernel's loopback delivery, done in its
+sends) would otherwise be taken from the flight, which measures the machine rather than the sink. It floods
+once the sink has answered its heartbeat, so that the flood comes from the trusted peer."""
 
 from __future__ import annotations
 
@@ -18,13 +24,14 @@ from cosim.sinks.mavlink_sink import MavlinkSink
 from test_mavlink_hostile import comparable
 
 DURATION_S = 4.0
+FLOOD_PER_S = 25_500
 REALTIME_TOLERANCE = 0.02
 """The issue's bound on the wall time of a real-time flight, relative. The loop sleeps to absolute deadlines,
 so the sleeps' granularity (a wake-up comes late by the timer's slack and the scheduler's latency) does not
 add up over the ticks: only the last tick's lateness and the start-up and end of the observers count."""
 
 SENDER = r"""
-import random, socket, sys, time
+import os, random, socket, sys, time
 from pymavlink.dialects.v20 import common as mavlink2
 
 port, seconds, rate = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
@@ -35,7 +42,7 @@ codec = mavlink2.MAVLink(None, srcSystem=255, srcComponent=190)
 heartbeat = codec.heartbeat_encode(mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0, 0).pack(codec)
 valid = codec.param_set_encode(1, 1, b"K_1", 250.0, mavlink2.MAV_PARAM_TYPE_REAL32).pack(codec)
 rng = random.Random(0)
-garbage = [bytes([(0xFD, 0xFE, rng.randrange(256))[i % 3]]) + rng.randbytes(rng.randrange(300))
+garbage = [bytes([(0xFD, 0xFE, rng.randrange(256))[i % 3]]) + rng.randbytes(rng.randrange(1400))
            for i in range(1000)]
 target = ("127.0.0.1", port)
 
@@ -47,7 +54,16 @@ def send(sock, data):
         pass
 
 
+os.nice(10)
 print("ready", flush=True)
+peer.settimeout(0.05)
+while True:  # heartbeats until the sink answers: this port is then its trusted ground station
+    send(peer, heartbeat)
+    try:
+        peer.recv(65535)
+        break
+    except OSError:
+        pass
 start, sent = time.perf_counter(), 0
 while time.perf_counter() - start < seconds:
     due = int((time.perf_counter() - start) * rate)
@@ -70,11 +86,11 @@ def _free_udp_port() -> int:
 
 @pytest.mark.slow
 def test_a_real_time_flight_keeps_real_time_under_a_flood():
-    config = FlightConfig(plant="paper", duration_s=DURATION_S, speed=1.0)
-    calm = fly(FlightConfig(plant="paper", duration_s=DURATION_S))  # as fast as possible: the same figures
+    config = FlightConfig(duration_s=DURATION_S, speed=1.0)  # JSBSim, as the issue flew
+    calm = fly(FlightConfig(duration_s=DURATION_S))  # as fast as possible: the same figures
     port = _free_udp_port()
     sink = MavlinkSink(f"udpin:127.0.0.1:{port}")
-    sender = subprocess.Popen([sys.executable, "-c", SENDER, str(port), str(DURATION_S + 3.0), "25500"],
+    sender = subprocess.Popen([sys.executable, "-c", SENDER, str(port), str(DURATION_S + 3.0), str(FLOOD_PER_S)],
                               stdout=subprocess.PIPE, text=True)
     try:
         assert sender.stdout.readline().strip() == "ready"
@@ -85,7 +101,9 @@ def test_a_real_time_flight_keeps_real_time_under_a_flood():
     stats = sink.stats
     print(f"flooded real-time flight: {flooded.wall_s:.3f} s of wall time for {DURATION_S} s; {stats}")
     assert sink.peer is not None  # the flooding port was the trusted ground station
-    assert stats.over_budget > 0
+    # a flood, beyond what the budget lets the sink read (the niced sender may fall behind its rate on a loaded
+    # machine): more datagrams were shed, and counted, than read and found unparseable
+    assert stats.over_budget > stats.unparseable > 0
     assert stats.received == stats.handled + stats.untrusted + stats.unsigned + stats.over_budget
     assert abs(flooded.wall_s / DURATION_S - 1.0) <= REALTIME_TOLERANCE
     assert comparable(summarize(flooded.recording, config, flooded.wall_s)) == \
