@@ -2,7 +2,7 @@
 while its trusted ground station floods it with invalid datagrams (random bytes after a MAVLink magic, up to
 1400 bytes: one Ethernet frame) and a second port with valid PARAM_SETs, at the rates of the issue that found
 the slip (25,500 and 3,200 a second, from another process); what is shed is counted in `over_budget`, and
-the tracking figures are the calm flight's. (Without the budget this flight took 2.2 times real time.)
+the tracking figures are the calm flight's.
 
 The sender runs at a lower CPU priority (nice 10): a flood comes from another machine or process, and on a
 machine shared with other work the sender's own CPU time (and the kernel's loopback delivery, done in its
