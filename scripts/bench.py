@@ -6,8 +6,11 @@ Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim
            = 960 s, about 15 s of wall time): the floor of `fleet` and `afleet`;
 - `b1`     the `cosim fly --gust` loop flying the paper's manoeuvre under the paper's law (`--manoeuvre
            paper --anti-windup off --airspeed-filter-rps 0`; default noise, recorder, no rerun, no MAVLink,
-           speed 0); every case below but `hold` flies that manoeuvre;
+           speed 0); every case below but `hold` and `watched` flies that manoeuvre;
 - `hold`   `cosim fly --gust` as it is by default: the hold (the outer loop, anti-windup, the airspeed filter);
+- `watched` the hold watched as `cosim fly --gust --speed 0` watches it: the recorder, rerun saving to a file
+           in a temporary directory (`--rerun save=PATH`) and MAVLink to udpout:127.0.0.1:14550 (a closed
+           port), which the loop hands blocks of rows at their cadences;
 - `b2`     the same with the controller at the FDM rate (one tick per FDM step, the worst case);
 - `c`      the same flight as `b1` on the paper's linear plant (its step = 1 / FDM rate);
 - `fleet`  `cosim.fleet.fly_fleet` of `FLEET_N` = 32 flights of `b1`'s settings, seeds 0..31, `FLEET_S` = 30 s
@@ -34,8 +37,8 @@ Cases (simulated time `SIM_S` = 60 s unless said, at the default rates of `cosim
            camp1/camp2 (target >= 1.8) and Dask's overhead dask2/camp2 - 1 (target <= 10 %).
 
 Method: every measurement runs in a fresh subprocess; the loop cases are interleaved with a floor between
-every two, a b1 a hold a b2 a c a along fleet along afleet along, for `--reps` rounds (default 5), the sinks and
-the paper study for `--other-reps` rounds (default 1), and the median is reported. The headline ratios (`b1/a`,
+every two, a b1 a hold a watched a b2 a c a along fleet along afleet along, for `--reps` rounds (default 5),
+the sinks and the paper study for `--other-reps` rounds (default 1), and the median is reported. The headline ratios (`b1/a`,
 `c/a`, `fleet/a`, ...) are the medians over the rounds of each case against the mean of the two floors flown
 around it: on a shared machine the speed drifts by tens of percent within a minute, and a case shares it
 best with its neighbours; beside them the ratios of the medians taken apart (against `a`) and of the fastest
@@ -146,7 +149,7 @@ FLEET_N = 32
 FLEET_S = 30.0
 SINK_S = 20.0
 PAPER_RUNS = 5
-LOOP_CASES = ("a", "b1", "hold", "b2", "c", "along", "fleet", "afleet")
+LOOP_CASES = ("a", "b1", "hold", "watched", "b2", "c", "along", "fleet", "afleet")
 FLOORS = ("a", "along")
 PAIRED = tuple(case for case in LOOP_CASES if case not in FLOORS)
 """The cases measured against the floor flown just before and just after them (`_paired_ratios`)."""
@@ -179,6 +182,7 @@ LABELS = {
     "along": f"a for the fleet's {FLEET_N * FLEET_S:g} flight-s (one instance)",
     "b1": "fly --gust, JSBSim, controller at default rate",
     "hold": "b1 flying the hold (the default manoeuvre)",
+    "watched": "the hold, rerun saving and MAVLink on (a closed port)",
     "b2": "fly --gust, JSBSim, controller at FDM rate",
     "c": "fly --gust, paper plant, controller at default rate",
     "fleet": f"fleet of {FLEET_N} b1 flights of {FLEET_S:g} s, JSBSim",
@@ -257,14 +261,15 @@ def _flight(plant: str, control_rate_hz: float | None, sim_s: float = SIM_S, sin
 
     _warm_up(plant)
     observers, scratch = [], tempfile.TemporaryDirectory()
+    sinks = ("rerun", "mavlink") if sink == "watched" else (sink,)
     if sink == "idle":
         observers.append(_Idle())
-    elif sink == "rerun":
+    if "rerun" in sinks:
         from cosim.sinks.rerun_sink import RerunSink
         from cosim.sinks.rerun_target import parse_rerun_target
 
         observers.append(RerunSink(parse_rerun_target(f"save={Path(scratch.name) / 'bench.rrd'}")))
-    elif sink == "mavlink":
+    if "mavlink" in sinks:
         from cosim.sinks.mavlink_sink import MavlinkSink
 
         observers.append(MavlinkSink("udpout:127.0.0.1:14550"))
@@ -364,6 +369,7 @@ def run_case(case: str) -> dict:
         "along": lambda: _bare_jsbsim(FLEET_N * FLEET_S),
         "b1": lambda: _flight("jsbsim", None),
         "hold": lambda: _flight("jsbsim", None, hold=True),
+        "watched": lambda: _flight("jsbsim", None, sink="watched", hold=True),
         "b2": lambda: _flight("jsbsim", DEFAULT_FDM_RATE_HZ),
         "c": lambda: _flight("paper", None),
         "fleet": _fleet,
@@ -460,8 +466,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _loop_round() -> list[str]:
-    """One round of the loop cases, each between two of its floor (`FLOOR_OF`): a b1 a hold a b2 a c a along
-    fleet along afleet along."""
+    """One round of the loop cases, each between two of its floor (`FLOOR_OF`): a b1 a hold a watched a b2 a c a
+    along fleet along afleet along."""
     steps: list[str] = []
     for case in PAIRED:
         floor = FLOOR_OF.get(case, "a")
@@ -493,7 +499,7 @@ def _paired_ratios(sequence: list[tuple[str, dict]]) -> dict:
 def _ratios(results: dict) -> dict:
     a = results["a"]["wall_s_per_sim_s"]
     a_min = results["a"]["wall_s_min"] / results["a"]["sim_s"]
-    cases = [case for case in ("b1", "hold", "b2", "c", "along", "fleet", "afleet") if case in results]
+    cases = [case for case in ("b1", "hold", "watched", "b2", "c", "along", "fleet", "afleet") if case in results]
     ratios = {f"{case}/a (medians apart)": results[case]["wall_s_per_sim_s"] / a for case in cases}
     ratios.update({f"{case}/a (fastest rounds)": results[case]["wall_s_min"] / results[case]["sim_s"] / a_min
                    for case in cases})
