@@ -101,16 +101,6 @@ def test_bad_limits(bad):
         _paper(**bad)
 
 
-# The previous implementation (before the reference input and anti-windup existed), recorded from
-# `_open_loop(_paper())`: u at ticks 0, 1, 50 and 299.
-PREVIOUS_U = np.array([
-    [29.68818425918871, -5.085929386699816, -68.61563197138771, 15.320591959672662],
-    [28.865515635269027, -12.38459261135578, -42.968523244458154, -27.59343942218589],
-    [-53.06971958698719, 61.13699600334923, -60.832508817221104, 7.654845643411943],
-    [1208.3903184012788, -2.8068629947739847, -38.953026156826155, 17.65001305351534],
-])
-
-
 @IMPLEMENTATIONS
 @pytest.mark.parametrize("self_tune", [False, True])
 def test_anti_windup_off_is_the_paper_law_bit_for_bit(impl, self_tune):
@@ -122,10 +112,8 @@ def test_anti_windup_off_is_the_paper_law_bit_for_bit(impl, self_tune):
     for u, s in ((u_off, s_off), (u_wide, s_wide)):  # off, or on but never at a limit: the same law
         np.testing.assert_array_equal(u, u_plain)
         _assert_states_equal(s[-1], s_plain[-1])
-    if not self_tune:
-        # Against the recorded figures of the previous implementation: equal up to rounding (sums in
-        # another order, batched products), 1e-12 relative.
-        np.testing.assert_allclose(u_plain[[0, 1, 50, 299]], PREVIOUS_U, rtol=1e-12)
+    # What u_plain itself must be, the paper's equations say: tests/test_law_oracle.py flies this very open
+    # loop against them.
 
 
 @IMPLEMENTATIONS
