@@ -15,8 +15,8 @@ values; a value is inside when the flight completes with tracking inside the env
 
 | gain   | lower                                            | upper                                         |
 |--------|--------------------------------------------------|-----------------------------------------------|
-| K      | `K_MIN_OVER_DT * dt`: below it the chatter of    | `LOOP_GAIN_LIMIT / (sigma dt)`: the measured  |
-|        | beta Sgn(e), ~beta dt / K, leaves the envelope   | discrete-time stability limit of K sigma dt   |
+| K      | `K_MIN_OVER_DT * dt`: below it the chatter of    | `LOOP_GAIN_LIMIT / (sigma dt)`: the discrete  |
+|        | beta Sgn(e), ~beta dt / K, leaves the envelope   | loop's stability limit of K sigma dt          |
 | BETA   | `BETA_MIN`: below it the sign term no longer     | `BETA_STEP_MAX / dt`: Pi steps by beta dt a   |
 |        | covers the disturbances (rate-independent)       | tick; its chatter leaves the envelope         |
 | LAMBDA | `LAMBDA_MIN`: the search's floor, no edge found  | `LAMBDA_STEP_MAX / dt`: the PI loop's integral|
@@ -27,7 +27,7 @@ values; a value is inside when the flight completes with tracking inside the env
 
 The bounds travel as float32 (`PARAM_VALUE`), so each is rounded inwards to a float32: a ground station
 that sets the bound it was shown gets it. Only requests are checked: the starting gains are the
-configuration's, whatever the rate (the paper's K = 300 is above K's bound below 304 Hz).
+configuration's, whatever the rate (the paper's K = 300 is above K's bound below 365 Hz).
 
 Records: every request becomes a `GainChange` (tick, name, asked, before, after, outcome, sender). All
 accepted ones are kept (each is a change of the flight); refused ones are kept up to `MAX_REFUSED_RECORDS`
@@ -44,9 +44,13 @@ from controller import RiseGains
 from cosim.observer import GainChange
 from cosim.records import RequestQueue
 
-LOOP_GAIN_LIMIT = 2.4
-"""The largest K sigma dt measured stable on the paper's plant: 2.4 at 300 Hz (2.5 diverges), 2.41 at 1 kHz
-(K = 992), 2.43 at 500 Hz."""
+LOOP_GAIN_LIMIT = 2.0
+"""The discrete loop's stability limit of K sigma dt: the linear part of the closed loop (the nominal plant
+held over each tick, u = -D K (e + Lambda sum e dt)) has a mode past the unit circle from K sigma dt = 2.002
+at 1 kHz, 2.004 at 500 Hz, 2.007 at 300 Hz (the Euler figure 2 plus the plant's own damping). Flights with
+the paper's beta (72-81) stay inside the envelope up to about 2.4, but only because the sign term then
+holds the diverging Nyquist-rate mode to a chatter: with beta = 5, BETA's lower edge, the gust flight
+diverges at K sigma dt = 2.07 (K = 850 at 1 kHz, 420 at 500 Hz) and completes at 1.99."""
 K_MIN_OVER_DT = 33_200.0
 """K's lower edge divided by dt (1/s): 26.3 at 1 kHz (26 300), 66.3 at 500 Hz (33 200)."""
 BETA_MIN = 5.0

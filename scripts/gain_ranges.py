@@ -8,6 +8,9 @@ channels, the others keep the paper's values. A value is *inside* when the fligh
 `ENVELOPE_BOUNDS` from `ENVELOPE_START_S` on, the gust and its settling excluded). Each edge is found
 by bisection in log space between an inside and an outside value, to 1 % (7 flights of about 1 s each).
 
+K's upper edge found here (about K sigma dt = 2.4 with the paper's beta) is not the range's: the range
+stops at the discrete loop's stability limit, which holds for every beta (`cosim.gains.LOOP_GAIN_LIMIT`).
+
 Printed per edge: the value, and the rate-invariant figure the README's table uses (K sigma dt,
 beta dt, Lambda dt, or the value itself for edges that do not scale with the rate).
 

@@ -23,7 +23,7 @@ from cosim.sinks.mavlink_sink import MAX_MESSAGES_PER_TICK, MavlinkSink
 from test_mavlink_sink import GroundStation, PeerAction, garbage_datagrams
 
 BAD_VALUES = (math.nan, math.inf, -math.inf, 1e-40, 3e38, -1.0, 0.0, 1e30, 988.0)
-"""988 is just past K's upper bound at 1 kHz (987.79)."""
+"""988 is past every gain's upper bound at 1 kHz (K 823.2, BETA 750, LAMBDA 850, GAMMA 176)."""
 FLOOD = 40
 """Messages packed into one flood datagram: more than the sink takes in a tick (MAX_MESSAGES_PER_TICK)."""
 WALL_FIELDS = ("wall_s", "realtime_factor")
