@@ -1,8 +1,10 @@
-"""The paper's plant against an independent high-accuracy solution, and `cosim paper`'s output shape."""
+"""The paper's plant against an independent high-accuracy solution, and `cosim paper`'s tables: their shape,
+asymptotic tracking without noise, and Table 3's ordering."""
 
 import json
 
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from cosim import paper_data
@@ -37,7 +39,20 @@ def test_plant_matches_an_adaptive_solver_with_gravity_and_gust():
     np.testing.assert_allclose(plant.x, ref, rtol=1e-7, atol=1e-9)
 
 
+NOISE_FREE_TABLE1_MAX = 1e-3
+"""Asymptotic tracking (Theorem 4.1): without noise every steady-state error of Table 1 stays below this.
+Measured (one run, seed 0, 1 kHz): 4.8e-4 pitch rate, 5.8e-4 velocity, 4.7e-4 roll rate, 5.6e-4 yaw rate (the
+chatter of beta Sgn(e) at 1 kHz); the bound is 1.7 times the largest.
+The paper's own figures are 1e-4 to 3.6e-3."""
+
+
+@pytest.mark.slow
 def test_paper_command_writes_the_tables(tmp_path, capsys):
+    """`cosim paper` end to end (one run per row, seed 0): the tables' shape, asymptotic tracking without noise,
+    and Table 3's ordering (the paper's point): the adaptive law at beta = 20 beats the robust one at the
+    same beta, and the adaptive law's error grows as beta drops. Measured MSE: robust 3.77e-4, adaptive
+    3.53e-4 (beta 20), 4.33e-4 (10), 5.08e-4 (5), 5.93e-4 (1); the runs are bit for bit, so the 6 % between
+    the first two is a property of the law, not luck of noise."""
     out = tmp_path / "out.json"
     assert main(["paper", "--runs", "1", "--workers", "2", "--json", str(out)]) == 0
     study = json.loads(out.read_text())
@@ -47,6 +62,9 @@ def test_paper_command_writes_the_tables(tmp_path, capsys):
         ("robust", 20.0), ("adaptive", 20.0), ("adaptive", 10.0), ("adaptive", 5.0), ("adaptive", 1.0)]
     assert {"controller", "beta", "K", "Lambda", "mse"} <= set(study["table3"][0])
     assert {"control_rate_hz", "plant_step_s", "duration_s", "initial_spread_half_width"} <= set(study["settings"])
-    # asymptotic tracking: without noise every steady-state error is far below 1e-2 (measured 4-6e-4)
-    assert max(study["table1_noise_free"].values()) < 1e-2
+    assert study["failed_runs"] == [] and not study["partial"]
+    assert max(study["table1_noise_free"].values()) < NOISE_FREE_TABLE1_MAX, study["table1_noise_free"]
+    robust, *adaptive = (row["mse"] for row in study["table3"])
+    assert adaptive[0] < robust, (adaptive[0], robust)
+    assert adaptive == sorted(adaptive) and len(set(adaptive)) == 4, adaptive  # beta 20, 10, 5, 1: worse each time
     assert "Table 3" in capsys.readouterr().out
