@@ -67,3 +67,33 @@ def test_input_gain_signs_for_the_controller():
     assert np.sign(np.diag(cb)).tolist() == [-1.0, 1.0, 1.0, 1.0]
     minors = [np.linalg.det(cb[:k, :k]) for k in range(1, 5)]
     assert min(abs(m) for m in minors) > 1e-4
+
+
+SIGN_FLOOR = 0.02
+"""Entries of the paper's A and B_lat at least this large must keep their sign: the entry tolerance (0.1
+absolute below 0.5) alone would let A_lon[0][2] = 0.08 (dv/dt per q) or B_lat[1][1] = -0.02 flip."""
+
+
+def _sign_mismatches(model) -> list[str]:
+    """Every paper entry with |value| >= SIGN_FLOOR whose sign the model does not share. The paper's side is
+    Eq. (40) plus df/dx at trim (Eq. 41: -9.81 at (v, theta), +0.39 at (beta, phi)), from `cosim.paper_data`."""
+    full = paper_data.full_jacobian_at_trim()
+    blocks = {"A_lon": (full[:4, :4], model.A_full[:4, :4]), "A_lat": (full[4:, 4:], model.A_full[4:, 4:]),
+              "B_lat": (paper_data.B_LAT, model.B[4:, 2:])}
+    bad = []
+    for key, (paper, ours) in blocks.items():
+        for i, j in zip(*np.nonzero(np.abs(paper) >= SIGN_FLOOR)):
+            if np.sign(ours[i, j]) != np.sign(paper[i, j]):
+                bad.append(f"{key}[{i}][{j}]: paper {paper[i, j]:+.3g}, stand-in {ours[i, j]:+.3g}")
+    return bad
+
+
+def test_every_sizeable_paper_entry_keeps_its_sign(fresh):
+    """The fresh linearisation and the checked-in model: 26 entries (10 of A_lon, 12 of A_lat, 4 of B_lat),
+    no sign differs (the closest: A_lon[0][2], paper 0.08, stand-in 0.033)."""
+    _, _, model = fresh
+    full = paper_data.full_jacobian_at_trim()
+    counted = sum(int((np.abs(b) >= SIGN_FLOOR).sum()) for b in (full[:4, :4], full[4:, 4:], paper_data.B_LAT))
+    assert counted == 26
+    assert _sign_mismatches(model) == []
+    assert _sign_mismatches(load_linear_model("osprey")) == []
