@@ -35,7 +35,7 @@ B_M[:4, :2] = [[0, 0.5], [0, 0], [10, 0], [0, 0]]  # B_lonm
 B_M[4:, 2:] = [[0, 0], [10, 0], [0, 0.5], [0, 0]]  # B_latm
 C = np.zeros((4, 8))
 C[0, 2] = C[1, 0] = C[2, 5] = C[3, 6] = 1.0  # Eq. (40): y = [q, v, p, r]
-D = np.diag([1.0, 1.0, -1.0, 1.0])  # the signs of CB's SDU factorisation for the nominal model
+D = np.diag([-1.0, 1.0, 1.0, 1.0])  # the signs of the nominal CB's SDU factorisation (pivots -2.43, 0.143, 1.5, 0.169)
 N_STATES, M_OUT = 8, 4
 N_SIG = N_STATES + M_OUT  # w = [dx_m/dt; du_m/dt]
 N_THETA = M_OUT * N_SIG
