@@ -11,7 +11,7 @@ by bisection in log space between an inside and an outside value, to 1 % (7 flig
 K's upper edge found here (about K sigma dt = 2.4 with the paper's beta) is not the range's: the range
 stops at the discrete loop's stability limit, which holds for every beta (`cosim.gains.LOOP_GAIN_LIMIT`).
 
-Printed per edge: the value, and the rate-invariant figure the README's table uses (K sigma dt,
+Printed per edge: the value, and the rate-invariant figure the table in scripts/RESULTS.md uses (K sigma dt,
 beta dt, Lambda dt, or the value itself for edges that do not scale with the rate).
 
 Usage: python scripts/gain_ranges.py [--rate-hz 1000]
