@@ -96,6 +96,15 @@ def _unpack(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return theta, u
 
 
+def _units() -> tuple[np.ndarray, np.ndarray]:
+    """(Theta(e_q), U(e_q) - I) for every unit parameter vector e_q: (p, m, n + m) and (p, m, m)."""
+    pairs = [_unpack(unit) for unit in np.eye(P)]
+    return np.array([theta for theta, _ in pairs]), np.array([u - np.eye(M_OUT) for _, u in pairs])
+
+
+THETA_UNITS, U_UNITS = _units()
+
+
 def _regressor(w: np.ndarray, phi_hat_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(Y, z = Y phi_hat_prev) of Eq. (9): Y phi = N_LP - D (U - I) D Y phi_hat, N_LP = Theta w.
 
@@ -103,12 +112,7 @@ def _regressor(w: np.ndarray, phi_hat_prev: np.ndarray) -> tuple[np.ndarray, np.
     is the right side of Eq. (9) at the unit vector phi = e_q, with that z."""
     theta_hat, u_hat = _unpack(phi_hat_prev)
     z = np.linalg.solve(np.eye(M_OUT) + D @ (u_hat - np.eye(M_OUT)) @ D, theta_hat @ w)
-    y = np.zeros((M_OUT, P))
-    for q in range(P):
-        unit = np.zeros(P)
-        unit[q] = 1.0
-        theta_q, u_q = _unpack(unit)
-        y[:, q] = theta_q @ w - D @ (u_q - np.eye(M_OUT)) @ D @ z
+    y = (THETA_UNITS @ w - D @ U_UNITS @ D @ z).T  # column q: Theta(e_q) w - D (U(e_q) - I) D z
     np.testing.assert_allclose(y @ phi_hat_prev, z, rtol=1e-13, atol=1e-13)  # the oracle's own consistency
     return y, z
 
@@ -132,7 +136,14 @@ def _reference_step(x_m: np.ndarray, t_s: float, sines: dict) -> np.ndarray:
     aug[n:n + m, n + m:n + 2 * m] = np.diag(omega)  # ds/dt = omega c
     aug[n + m:n + 2 * m, n:n + m] = -np.diag(omega)  # dc/dt = -omega s
     xi = np.concatenate((x_m, np.sin(omega * t_s + c), np.cos(omega * t_s + c), [1.0]))
-    return (scipy.linalg.expm(aug * DT_S) @ xi)[:n]
+    key = aug.tobytes()
+    if key not in _EXPM:
+        _EXPM[key] = scipy.linalg.expm(aug * DT_S)
+    return (_EXPM[key] @ xi)[:n]
+
+
+_EXPM: dict = {}
+"""One tick's matrix exponential per augmented model (the same at every tick)."""
 
 
 def _project(v: np.ndarray, radius: float) -> np.ndarray:
