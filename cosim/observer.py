@@ -159,6 +159,8 @@ class RunInfo:
     """The manoeuvre flown at the start (`controller.outer_loop.MANOEUVRES`)."""
     tasks: TaskRequests | None = None
     """Where a ground station may reposition the outer loop's task (None: nowhere)."""
+    speed: float = 0.0
+    """The pacing: sim seconds per wall second (1 real time), 0 as fast as possible (`realtime` is speed > 0)."""
 
 
 Status = Literal["completed", "diverged", "interrupted"]
@@ -166,8 +168,9 @@ Status = Literal["completed", "diverged", "interrupted"]
 
 @dataclass(frozen=True)
 class Outcome:
-    """How the run ended, and the gain requests and repositions made during it (refused ones past the cap
-    only counted)."""
+    """How the run ended, and the gain requests and repositions made during it, as `cosim.records` keeps
+    them: of each kind (accepted, refused) the first and the last `RECORDS_KEPT`, those in between counted in
+    the `*_unrecorded` fields."""
 
     status: Status
     message: str
@@ -176,6 +179,10 @@ class Outcome:
     refused_unrecorded: int = 0
     repositions: tuple[Reposition, ...] = ()
     repositions_unrecorded: int = 0
+    """Refused repositions counted, not kept."""
+    accepted_unrecorded: int = 0
+    """Accepted gain changes counted, not kept."""
+    repositions_accepted_unrecorded: int = 0
 
 
 class Observer(Protocol):
