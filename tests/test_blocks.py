@@ -26,6 +26,7 @@ HOLD = FlightConfig(duration_s=2.5, gust=CosineGust(start_s=0.5))
 """The default flight (the hold: the outer loop, the airspeed filter, anti-windup), with its gust at 0.5 s."""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config", [PAPER, dataclasses.replace(PAPER, seed=7, gust=None),
                                     dataclasses.replace(PAPER, duration_s=2.0, control_rate_hz=100.0),
                                     dataclasses.replace(PAPER, plant="jsbsim", duration_s=2.5, x0=(0.0,) * 8,
@@ -72,6 +73,7 @@ def test_the_hold_on_the_paper_plant_flies_tick_by_tick():
 CALM_JSBSIM = FlightConfig(plant="jsbsim", duration_s=0.6, gust=None, manoeuvre="paper", airspeed_filter_rps=0.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("channel", [True, False], ids=["channel", "bindings"])
 def test_a_ctrl_c_inside_a_jsbsim_block_keeps_the_ticks_recorded(monkeypatch, channel):
     if channel and not fdm_native.available():

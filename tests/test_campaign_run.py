@@ -24,6 +24,9 @@ from cosim.campaign.store import WALL_COLUMNS
 from cosim.cli import main
 from cosim.compiled import FIRST_COMPILE_NOTICE
 
+pytestmark = pytest.mark.slow
+"""Each test runs a campaign of flights in worker processes, or starts a pool."""
+
 CAMPAIGN = """
 name = "twelve"
 plant = "jsbsim"

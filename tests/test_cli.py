@@ -74,6 +74,7 @@ def test_an_unwritable_rerun_file_is_a_usage_error_before_anything_runs(tmp_path
     assert "--rerun save" in one_line_error(capsys)
 
 
+@pytest.mark.slow
 def test_a_write_that_fails_at_the_end_is_named_and_the_rest_is_written(tmp_path, capsys, monkeypatch):
     # /dev/full accepts the up-front check (it opens) and fails every write with ENOSPC: a disk full at the end
     real_savefig = matplotlib.figure.Figure.savefig
@@ -143,6 +144,7 @@ def test_short_flight_summary_says_the_gust_starts_after_the_end(capsys):
     assert "gust peak" not in out and "ticks: " not in out
 
 
+@pytest.mark.slow
 def test_a_viewer_start_up_is_not_timed_as_flight(tmp_path, capsys, monkeypatch):
     from cosim.sinks import rerun_sink
 
@@ -203,6 +205,7 @@ fdm.JSBSimFDM.trim = slow_trim
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("argv", [["fly", *NO_VIEWER, "--json", "out.json"], ["trim"]])
 def test_ctrl_c_during_start_up_is_one_line_and_exit_1(argv, tmp_path):
     child = _child(argv, tmp_path, SLOW_TRIM)
@@ -215,6 +218,7 @@ def test_ctrl_c_during_start_up_is_one_line_and_exit_1(argv, tmp_path):
     assert not (tmp_path / "out.json").exists()
 
 
+@pytest.mark.slow
 def test_ctrl_c_in_paper_keeps_the_finished_runs_as_partial_tables(tmp_path):
     # one worker, one run per row: 7 runs of 30 s in table order, so the first ones (Table 1) finish first;
     # 500 Hz halves the cost of a run and is well inside the stable range of the paper's gains (>= 300 Hz)

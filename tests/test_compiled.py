@@ -7,6 +7,7 @@ import sys
 import textwrap
 
 import numba
+import pytest
 
 from cosim import compiled
 
@@ -95,6 +96,7 @@ def _write_package(where, offset: float) -> None:
         os.utime(callee, ns=(mtime + 10**9, mtime + 10**9))
 
 
+@pytest.mark.slow
 def test_a_changed_callee_is_compiled_anew_into_its_cached_caller(tmp_path):
     _write_package(tmp_path, 1.0)
     assert _doubled(tmp_path, drop=True) == 4.0

@@ -68,6 +68,7 @@ OPTIONS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n_batch", [None, 1, 7])
 @pytest.mark.parametrize("option", list(OPTIONS))
 def test_compiled_matches_reference_on_random_signals(n_batch, option):
@@ -107,6 +108,7 @@ def recorded_outputs():
     return paper, jsbsim, gains
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("option", list(OPTIONS))
 def test_compiled_matches_reference_on_recorded_signals(recorded_outputs, option):
     paper, jsbsim, gains = recorded_outputs
@@ -120,6 +122,7 @@ def test_compiled_matches_reference_on_recorded_signals(recorded_outputs, option
             _assert_close(s_ref[..., sl], s_cmp[..., sl], name)
 
 
+@pytest.mark.slow
 def test_batch_rows_are_independent_aircraft():
     """Row i of a batch of 7 flies exactly as a batch of 1 with row i's outputs, gains and reference input:
     no aircraft sees another (compiled step)."""

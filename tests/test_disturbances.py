@@ -36,6 +36,7 @@ def test_tracker_starts_on_time_and_integrates_distance():
                                                rel=1e-9)
 
 
+@pytest.mark.slow
 def test_noise_has_the_requested_snr_and_repeats_with_its_seed():
     n = 200_000
     y_ref = np.array([0.0, 0.5, 0.2, 0.1])

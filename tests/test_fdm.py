@@ -102,6 +102,7 @@ def test_lift_and_drag_stay_sane_over_the_gust_alpha_range(trimmed):
     assert np.all(cd > 0.0)
 
 
+@pytest.mark.slow
 def test_open_loop_elevator_pulse_follows_the_linear_model(trimmed):
     """A 0.25 deg, 1 s elevator pulse from trim; 10 s of JSBSim against the checked-in linear model."""
     fdm, trim = trimmed

@@ -55,6 +55,7 @@ def _flights() -> list[FlightConfig]:
             dataclasses.replace(FLIGHT, seed=4, gust=CosineGust(start_s=0.1, length_m=10.0))]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("traces", [(), (0, 1, 2, 3)], ids=["blocks", "tick-by-tick"])
 def test_a_fleet_through_the_channel_is_the_fleet_through_the_bindings(monkeypatch, traces):
     through_channel = fleet.fly_fleet(_flights(), traces=traces)
@@ -68,6 +69,7 @@ def test_a_fleet_through_the_channel_is_the_fleet_through_the_bindings(monkeypat
             np.testing.assert_array_equal(a.recording[name], b.recording[name], err_msg=name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("traces", [(), (0,)], ids=["blocks", "tick-by-tick"])
 @pytest.mark.parametrize("native", [True, False], ids=["channel", "bindings"])
 def test_a_jsbsim_that_stops_stops_the_fleet_with_an_error(monkeypatch, traces, native):

@@ -39,11 +39,13 @@ def _assert_same_recordings(fleet_result, configs):
             np.testing.assert_array_equal(flown.recording[name], alone.recording[name], err_msg=f"{i} {name}")
 
 
+@pytest.mark.slow
 def test_paper_fleet_flights_are_the_flights_flown_alone_bit_for_bit():
     configs = _paper_flights()
     _assert_same_recordings(fleet.fly_fleet(configs, traces=range(3)), configs)
 
 
+@pytest.mark.slow
 def test_jsbsim_fleet_flights_are_the_flights_flown_alone_bit_for_bit(monkeypatch):
     # groups of two: three flights fly as a group of two, then one, and the grouping changes nothing
     monkeypatch.setattr(fleet, "JSBSIM_GROUP", 2)
@@ -52,6 +54,7 @@ def test_jsbsim_fleet_flights_are_the_flights_flown_alone_bit_for_bit(monkeypatc
     _assert_same_recordings(fleet.fly_fleet(configs, traces=range(3)), configs)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("base", [PAPER, JSBSIM], ids=["paper", "jsbsim"])
 def test_a_gust_that_passes_within_the_flight_leaves_the_flights_those_flown_alone(base):
     # four gust lengths, so that the gusts end at either FDM step of a tick: with 5.008 m the paper fleet
@@ -78,6 +81,7 @@ def _fused_jsbsim_flights() -> list[FlightConfig]:
             dataclasses.replace(base, seed=6, gust=CosineGust(start_s=0.3, magnitude_mps=25.0, length_m=10.0))]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("flights", [_fused_paper_flights, _fused_jsbsim_flights])
 def test_fused_ticks_give_the_figures_of_the_ticks_flown_one_by_one(monkeypatch, flights):
     # untraced, a fleet flies blocks of ticks (`cosim.fleet_law.CompiledLaw.fly`); a traced flight makes its
@@ -124,6 +128,7 @@ def test_a_diverged_flight_stops_alone_and_keeps_its_figures():
     assert stopped.summary["sim_time_s"] == expected["sim_time_s"]
 
 
+@pytest.mark.slow
 def test_online_figures_are_the_recorded_figures():
     configs = [dataclasses.replace(c, duration_s=4.0, steady_window_s=1.0) for c in _paper_flights()]
     result = fleet.fly_fleet(configs, traces=range(3))

@@ -58,6 +58,7 @@ def test_errors_settle_after_the_gust(gust_flight):
     assert np.max(np.abs(rec["e"][(rec["t_s"] > 4.0) & (rec["t_s"] < 5.2)])) > 1e-2  # the gust did hit
 
 
+@pytest.mark.slow
 def test_jsbsim_same_seed_same_trace_with_turbulence():
     cfg = FlightConfig(duration_s=1.0, turbulence="moderate", seed=7)
     a, b = fly(cfg).recording, fly(cfg).recording
@@ -95,6 +96,7 @@ def test_bad_input_is_one_line_and_exit_2(argv, needle, capsys, tmp_path, monkey
     assert len(err.splitlines()) == 1 and needle in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_divergence_exits_1_and_keeps_json_and_rrd(tmp_path):
     # 100 Hz is far below the rate the paper's gains need on this plant (about 300 Hz): it must diverge
     argv = [sys.executable, "-m", "cosim.cli", "fly", "--plant", "paper", "--control-rate-hz", "100",
@@ -121,6 +123,7 @@ def test_summary_reports_settling_after_the_gust(gust_flight):
     assert all(settle[name] is not None and settle[name] <= 1.5 for name in settle), settle
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("direction", ["north", "south", "east", "west", "up", "down"])
 def test_every_gust_direction_has_a_summary(direction):
     from cosim.analysis.metrics import format_summary, summarize
@@ -140,11 +143,13 @@ def test_every_gust_direction_has_a_summary(direction):
     assert "settled (|e| < bound" in format_summary(summary)
 
 
+@pytest.mark.slow
 def test_config_metrics_and_paper_plant_load_no_jsbsim():
     imports = "cosim.config, cosim.plants.paper, cosim.analysis.metrics, cosim.studies.paper_tables"
     assert loaded_modules(imports, ("jsbsim", "cosim.plants.fdm")) == []
 
 
+@pytest.mark.slow
 def test_a_flight_with_rerun_off_and_no_plots_loads_neither_rerun_nor_matplotlib_and_the_parser_no_scipy(tmp_path):
     # each costs a command 0.3-0.6 s of start-up; the flight and its summary need neither (numba itself loads
     # scipy.linalg, for BLAS, when it starts), the parser none of the three

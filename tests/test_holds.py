@@ -13,6 +13,9 @@ from cosim.config import FlightConfig
 from cosim.environment.gust import CosineGust
 from cosim.flight import fly
 
+pytestmark = pytest.mark.slow
+"""Each test flies JSBSim for tens of seconds with the outer loop."""
+
 GUST = CosineGust()
 DEG = math.pi / 180.0
 SURFACES = [0, 2, 3]  # elevator, aileron, rudder in u = [elevator, thrust, aileron, rudder]

@@ -19,6 +19,9 @@ from cosim.sinks.mavlink_sink import MavlinkSink
 from cosim.tasks import TaskRequests
 from test_mavlink_sink import GroundStation
 
+pytestmark = pytest.mark.slow
+"""The tests share one flight of several seconds with a ground station (the `flight` fixture)."""
+
 K_MOVE = 2000
 """The tick (2 s) at which the station asks for the loiter."""
 

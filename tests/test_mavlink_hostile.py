@@ -14,6 +14,7 @@ import socket
 from pathlib import Path
 
 import numpy as np
+import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
 from cosim.analysis.metrics import summarize
@@ -21,6 +22,9 @@ from cosim.config import FlightConfig
 from cosim.flight import fly
 from cosim.sinks.mavlink_sink import MAX_MESSAGES_PER_TICK, MavlinkSink
 from test_mavlink_sink import GroundStation, PeerAction, garbage_datagrams
+
+pytestmark = pytest.mark.slow
+"""The test flies a baseline and a flight under attack, paced in real time."""
 
 BAD_VALUES = (math.nan, math.inf, -math.inf, 1e-40, 3e38, -1.0, 0.0, 1e30, 988.0)
 """988 is just past K's upper bound at 1 kHz (987.79)."""

@@ -173,6 +173,7 @@ def f32(value: float) -> float:
 
 # --- telemetry ----------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_every_stream_arrives_at_its_documented_rate(gcs, gains):
     dt_s, n_ticks = 0.01, 300  # 100 Hz ticks paced in real time for 3 s
     sink = MavlinkSink(gcs.url)

@@ -111,6 +111,7 @@ def test_the_shaper_refuses_a_reference_it_cannot_invert():
         ReferenceShaper(singular, 10.0, 1e-3)
 
 
+@pytest.mark.slow
 def test_the_swing_is_the_small_angle_response_of_the_reference_to_the_excitation():
     """Integrate q_m, p_m, r_m of the reference driven by the paper's u_m from rest; after the transients
     (60 s; the slowest mode decays as e^-0.8t) the integrals swing by the predicted amplitudes."""
@@ -196,6 +197,7 @@ def test_the_holds_take_out_offsets_on_the_design_model():
     assert np.abs(out["pos"][:, 2] - 60.0).max() < 8.0 + 1.0  # no large overshoot on the way
 
 
+@pytest.mark.slow
 def test_the_holds_leave_the_excitation_to_the_reference_outputs():
     """Under the holds, y_m's 1 rad/s content is the paper's: its Fourier coefficients over 30-60 s are
     within 5 % of the reference model's under the excitation alone, while the holds keep the mean

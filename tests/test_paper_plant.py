@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from cosim import paper_data
@@ -37,6 +38,7 @@ def test_plant_matches_an_adaptive_solver_with_gravity_and_gust():
     np.testing.assert_allclose(plant.x, ref, rtol=1e-7, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_paper_command_writes_the_tables(tmp_path, capsys):
     out = tmp_path / "out.json"
     assert main(["paper", "--runs", "1", "--workers", "2", "--json", str(out)]) == 0

@@ -6,8 +6,12 @@ import subprocess
 import sys
 
 import numba
+import pytest
 
 from cosim import compiled, precompile
+
+pytestmark = pytest.mark.slow
+"""Each test compiles or flies every kind of flight in a child process."""
 
 LATER_FLIGHTS = """
 import dataclasses

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from rerun.chunk import RrdReader
 
 from cosim.config import FlightConfig
@@ -31,6 +32,7 @@ def _entities(rrd) -> set[str]:
     return {chunk.entity_path for chunk in RrdReader(rrd).stream()}
 
 
+@pytest.mark.slow
 def test_the_outer_loop_tab_and_the_loiter_circle_are_in_the_file(tmp_path):
     rrd, rec = _recorded(tmp_path, duration_s=3.0, manoeuvre="loiter")
     g, att = rec["guidance"], rec["attitude_rad"]

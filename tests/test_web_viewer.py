@@ -18,6 +18,9 @@ import pytest
 
 from headless_chromium import Chromium, find_chromium
 
+pytestmark = pytest.mark.slow
+"""Each test starts a viewer; the browser loads 43 MB of wasm."""
+
 VIEWER_START_S = 120.0
 """Longest wait for the viewer to load and take the data: 43 MB of wasm compiled on a software renderer
 takes 5-20 s on the 2-core reference machine, more when it is busy."""
