@@ -4,7 +4,8 @@ A tracker's state, [distance flown (m), speed now (m/s)], lives in a small array
 (`tracker_step`, compiled) update in place; a fleet keeps its trackers' states as the rows of one array
 (`GustTracker.adopt_state`), so that one compiled call per tick steps them all (`speeds_rows`; on the paper
 plant `vertical_winds_rows`), by the very same function. `cosine_speed_mps` is the formula of
-`cosim.environment.gust`.
+`cosim.environment.gust`. The compiled functions are written `f = jit(f)`, not `@jit`: mutation testing
+(`scripts/mutate.py`) reaches only undecorated functions.
 """
 
 from __future__ import annotations
@@ -74,7 +75,6 @@ class GustTracker:
         return self._calm if speed == 0.0 else self.unit_ned * speed
 
 
-@jit
 def cosine_speed_mps(distance_m, magnitude_mps, length_m):
     """The 1-cos gust's speed (m/s) after `distance_m` flown into it (module docstring; 0 outside)."""
     if distance_m < 0.0 or distance_m > 2.0 * length_m:
@@ -82,7 +82,9 @@ def cosine_speed_mps(distance_m, magnitude_mps, length_m):
     return 0.5 * magnitude_mps * (1.0 - math.cos(math.pi * distance_m / length_m))
 
 
-@jit
+cosine_speed_mps = jit(cosine_speed_mps)
+
+
 def tracker_step(state, fdm_step, start_step, airspeed_mps, fdm_dt_s, magnitude_mps, length_m):
     """FDM step `fdm_step` (>= the start step) of a tracker's `state` [distance_m, speed_mps], in place: the
     distance flown at `airspeed_mps` over the step before it, then the speed. Returns the speed."""
@@ -92,7 +94,9 @@ def tracker_step(state, fdm_step, start_step, airspeed_mps, fdm_dt_s, magnitude_
     return state[1]
 
 
-@jit
+tracker_step = jit(tracker_step)
+
+
 def speeds_rows(k, ratio, fdm_dt_s, flying, airspeed_mps, constants, state, speeds, gust_mps):
     """Tick k's gust speeds (m/s) for N flights of `ratio` FDM steps each: `speeds[i, j]` over step j, by
     `GustTracker.wind_ned_mps` on flight i's tracker (`constants[i]`, `state[i]`, updated) at its airspeed
@@ -112,7 +116,9 @@ def speeds_rows(k, ratio, fdm_dt_s, flying, airspeed_mps, constants, state, spee
             gust_mps[i] = state[i, 1]
 
 
-@jit
+speeds_rows = jit(speeds_rows)
+
+
 def vertical_winds_rows(k, ratio, fdm_dt_s, flying, airspeed_mps, constants, state, w_down, gust_mps):
     """`speeds_rows` into the vertical winds (m/s, + down) `w_down` (N, ratio): the speeds times the down
     component of each tracker's direction (zero where the air is calm)."""
@@ -121,3 +127,6 @@ def vertical_winds_rows(k, ratio, fdm_dt_s, flying, airspeed_mps, constants, sta
         for j in range(ratio):
             speed = w_down[i, j]
             w_down[i, j] = 0.0 if speed == 0.0 else constants[i, 4] * speed
+
+
+vertical_winds_rows = jit(vertical_winds_rows)

@@ -8,7 +8,8 @@ velocity only.
 
 Flight i draws its standard normals from `numpy.random.default_rng(seed_i)`, four per tick, in tick order;
 they are drawn `BLOCK_TICKS` ticks at a time (the same numbers as drawing them all at once), so memory
-does not grow with the length of the flight.
+does not grow with the length of the flight. `awgn_rows` is written `f = jit(f)`, not `@jit`: mutation testing
+(`scripts/mutate.py`) reaches only undecorated functions.
 """
 
 from __future__ import annotations
@@ -60,7 +61,6 @@ class SensorNoise:
             self._block[:, i] = rng.standard_normal((BLOCK_TICKS, 4))
 
 
-@jit
 def awgn_rows(k, y_ref, power_sum, inv_snr, draws):
     """The module docstring's noise, slot by slot, updating the running power sums in place."""
     out = np.empty(power_sum.shape)
@@ -69,3 +69,6 @@ def awgn_rows(k, y_ref, power_sum, inv_snr, draws):
             power_sum[i, j] += y_ref[i, j] * y_ref[i, j]
             out[i, j] = math.sqrt(power_sum[i, j] / (k + 1) * inv_snr[i, j]) * draws[i, j]
     return out
+
+
+awgn_rows = jit(awgn_rows)

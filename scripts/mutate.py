@@ -1,0 +1,158 @@
+"""Mutation testing of the controller and the code around it (mutmut), on the unit tier; a score per module.
+
+A mutant is the source with one small change (an operator, a constant, a comparison, a call's argument); the
+tests kill it when one of them fails. For each module of `MODULES`, in order (the smallest first), mutmut
+copies `controller/` and `cosim/` to `mutants/`, writes the module's mutants into the copy, runs the
+module's test files on the unit tier (`-m "not slow"`) once to learn which test calls which function, then
+runs each mutant against only the tests that call its function. The score is killed / mutants; a mutant
+whose function none of the module's fast tests calls ("no tests") counts as survived.
+
+The runs set `NUMBA_DISABLE_JIT=1`: numba's functions run as Python, the same arithmetic, so that no mutant
+waits for a compile (`cosim.compiled` drops every numba cache when a source changes) and mutmut's switch
+between mutants, plain Python, can run inside them; and `COSIM_JSBSIM_NATIVE=0`, since JSBSim's compiled
+channel (`cosim.plants.fdm_native`) needs numba's compiler. mutmut leaves decorated functions (and
+properties) alone, so the kernels of the modules here are written `f = jit(f)` or compiled by call (the RISE
+step, `controller.kernel`). `cosim/environment/gust.py` and `turbulence.py` hold data and a property only,
+and have no mutants.
+
+Run (from the repository's root, after `pip install -e ".[test,dev]"`):
+
+    python scripts/mutate.py                      # every module of MODULES, then the table
+    python scripts/mutate.py cosim/gains.py       # some modules only
+    python scripts/mutate.py --table              # the table of the modules already run, no run
+
+then `mutmut results` lists the survivors and `mutmut show NAME` shows one's change. The scores are kept in
+`mutants/scores.json` and printed as a Markdown table, the one `scripts/MUTATION.md` holds. It is CPU-bound:
+a small module takes a minute or two, the law's modules (`controller/rise.py`, `controller/kernel.py`,
+`controller/outer_loop.py`) several tens of minutes each on two cores; `--max-children` sets the number of
+mutants run at once (the default: the number of cores).
+
+A new test file that covers a module belongs in the module's entry of `MODULES`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCORES = ROOT / "mutants" / "scores.json"
+FAST_TIER = ["-m", "not slow"]
+
+MODULES = {
+    "controller/projection.py": ["test_controller.py"],
+    "controller/sdu.py": ["test_sdu.py", "test_regressor.py", "test_controller_closed_loop.py"],
+    "controller/airspeed_filter.py": ["test_outer_loop.py"],
+    "cosim/environment/noise.py": ["test_disturbances.py"],
+    "controller/regressor.py": ["test_regressor.py", "test_controller.py"],
+    "cosim/sinks/mavlink_params.py": ["test_mavlink_sink.py"],
+    "cosim/campaign/report.py": ["test_campaign_schema.py"],
+    "controller/state.py": ["test_controller.py", "test_controller_interface.py"],
+    "controller/guided.py": ["test_outer_loop.py", "test_bridge.py"],
+    "cosim/environment/gust_tracker.py": ["test_disturbances.py"],
+    "controller/shaper.py": ["test_outer_loop.py"],
+    "cosim/sinks/mavlink_transport.py": ["test_mavlink_device.py", "test_mavlink_sink.py"],
+    "cosim/sinks/mavlink_sink.py": ["test_mavlink_sink.py", "test_mavlink_device.py"],
+    "cosim/gains.py": ["test_gain_ranges.py", "test_controller.py"],
+    "controller/reference.py": ["test_controller_reference.py", "test_controller.py"],
+    "controller/kernel.py": ["test_controller_kernel.py", "test_controller_interface.py"],
+    "controller/outer_loop.py": ["test_outer_loop.py"],
+    "controller/rise.py": ["test_controller.py", "test_controller_interface.py", "test_controller_closed_loop.py",
+                           "test_sdu.py"],
+}
+"""Each module mutated, and the test files (in `tests/`) whose fast tests cover it."""
+
+DESELECTED = ["tests/test_controller.py::test_controller_imports_only_numpy_and_stdlib"]
+"""Tests that fail on any mutated copy: mutmut's copy of a module imports mutmut's switch between mutants."""
+
+ENVIRONMENT = {"NUMBA_DISABLE_JIT": "1", "COSIM_JSBSIM_NATIVE": "0"}
+"""What the runs set (module docstring)."""
+
+
+def run_module(module: str, max_children: int | None) -> None:
+    """mutmut over one module's mutants with its tests, in this process (the child that `main` starts). Every
+    module of `MODULES` is mutated in the one copy, so that the copy stays valid whichever module runs."""
+    from mutmut import configuration
+    from mutmut.__main__ import cli
+
+    config = configuration.config()
+    config.only_mutate = list(MODULES)
+    config.pytest_add_cli_args_test_selection = [*FAST_TIER, *(f"tests/{name}" for name in MODULES[module]),
+                                                  *(f"--deselect={test}" for test in DESELECTED)]
+    args = ["run", *([] if max_children is None else ["--max-children", str(max_children)]), mutant_glob(module)]
+    cli(args, standalone_mode=False)
+
+
+def mutant_glob(module: str) -> str:
+    """mutmut's names of a module's mutants: `controller/rise.py` -> `controller.rise.*`."""
+    return module.removesuffix(".py").replace("/", ".") + ".*"
+
+
+def score(module: str) -> dict:
+    """The counts of one module's mutants by mutmut's verdict, read from its results in `mutants/`."""
+    from mutmut.stats import status_by_exit_code
+
+    meta = json.loads((ROOT / "mutants" / f"{module}.meta").read_text())
+    counts: dict[str, int] = {}
+    for exit_code in meta["exit_code_by_key"].values():
+        status = status_by_exit_code[exit_code]
+        counts[status] = counts.get(status, 0) + 1
+    return counts
+
+
+def table(scores: dict[str, dict]) -> str:
+    """The Markdown table of `scores`: per module, mutants, killed, survived, no tests, other, score."""
+    lines = ["| module | mutants | killed | survived | no tests | other | score |", "|---|---:|---:|---:|---:|---:|---:|"]
+    totals = [0, 0, 0, 0, 0]
+    for module in [m for m in MODULES if m in scores]:
+        counts = scores[module]
+        killed = counts.get("killed", 0) + counts.get("timeout", 0)
+        row = [sum(counts.values()), killed, counts.get("survived", 0), counts.get("no tests", 0)]
+        row.append(row[0] - sum(row[1:]))
+        totals = [t + r for t, r in zip(totals, row)]
+        lines.append(f"| `{module}` | " + " | ".join(map(str, row)) + f" | {_percent(row[1], row[0])} |")
+    lines.append("| all | " + " | ".join(map(str, totals)) + f" | {_percent(totals[1], totals[0])} |")
+    return "\n".join(lines)
+
+
+def _percent(killed: int, total: int) -> str:
+    return "-" if total == 0 else f"{100.0 * killed / total:.1f} %"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("modules", nargs="*", help="modules to run (default: all of MODULES)")
+    parser.add_argument("--max-children", type=int, help="mutants run at once (default: the number of cores)")
+    parser.add_argument("--table", action="store_true", help="print the table of the modules already run")
+    parser.add_argument("--child", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    os.chdir(ROOT)
+    if args.child:
+        run_module(args.child, args.max_children)
+        return 0
+    unknown = [m for m in args.modules if m not in MODULES]
+    if unknown:
+        print(f"mutate: not a module of MODULES: {', '.join(unknown)}", file=sys.stderr)
+        return 2
+    scores = json.loads(SCORES.read_text()) if SCORES.exists() else {}
+    for module in [] if args.table else (args.modules or list(MODULES)):
+        print(f"== {module}", flush=True)
+        child = [sys.executable, str(Path(__file__).resolve()), "--child", module]
+        if args.max_children is not None:
+            child += ["--max-children", str(args.max_children)]
+        done = subprocess.run(child, env={**os.environ, **ENVIRONMENT})
+        if done.returncode != 0:
+            print(f"mutate: mutmut failed on {module} (exit {done.returncode})", file=sys.stderr)
+            continue
+        scores[module] = score(module)
+        SCORES.write_text(json.dumps(scores, indent=1))
+    print(table(scores))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
