@@ -21,8 +21,8 @@ Run (from the repository's root, after `pip install -e ".[test,dev]"`):
     python scripts/mutate.py cosim/gains.py       # some modules only
     python scripts/mutate.py --table              # the table of the modules already run, no run
 
-then `mutmut results` lists the survivors and `mutmut show NAME` shows one's change. The scores are kept in
-`mutants/scores.json` and printed as a Markdown table, the one `scripts/MUTATION.md` holds. It is CPU-bound:
+then `mutmut show NAME` shows a mutant's change. The scores, and the names of the mutants not killed, are kept
+in `mutants/scores.json`; the scores are printed as a Markdown table, the one `scripts/MUTATION.md` holds. It is CPU-bound:
 a small module takes a minute or two, the law's modules (`controller/rise.py`, `controller/kernel.py`,
 `controller/outer_loop.py`) several tens of minutes each on two cores; `--max-children` sets the number of
 mutants run at once (the default: the number of cores).
@@ -44,27 +44,27 @@ SCORES = ROOT / "mutants" / "scores.json"
 FAST_TIER = ["-m", "not slow"]
 
 MODULES = {
-    "controller/projection.py": ["test_controller.py"],
-    "controller/sdu.py": ["test_sdu.py", "test_regressor.py", "test_controller_closed_loop.py"],
+    "controller/projection.py": ["test_controller.py", "test_projection_ball.py"],
     "controller/airspeed_filter.py": ["test_outer_loop.py"],
-    "cosim/environment/noise.py": ["test_disturbances.py"],
-    "controller/regressor.py": ["test_regressor.py", "test_controller.py"],
-    "cosim/sinks/mavlink_params.py": ["test_mavlink_sink.py"],
-    "cosim/campaign/report.py": ["test_campaign_schema.py"],
     "controller/state.py": ["test_controller.py", "test_controller_interface.py"],
+    "controller/sdu.py": ["test_sdu.py", "test_regressor.py"],
+    "cosim/sinks/mavlink_params.py": ["test_mavlink_sink.py"],
+    "cosim/environment/noise.py": ["test_disturbances.py", "test_noise_formula.py"],
+    "controller/regressor.py": ["test_regressor.py", "test_controller.py"],
     "controller/guided.py": ["test_outer_loop.py", "test_bridge.py"],
-    "cosim/environment/gust_tracker.py": ["test_disturbances.py"],
-    "controller/shaper.py": ["test_outer_loop.py"],
     "cosim/sinks/mavlink_transport.py": ["test_mavlink_device.py", "test_mavlink_sink.py"],
-    "cosim/sinks/mavlink_sink.py": ["test_mavlink_sink.py", "test_mavlink_device.py"],
+    "cosim/environment/gust_tracker.py": ["test_disturbances.py", "test_gust_formula.py"],
     "cosim/gains.py": ["test_gain_ranges.py", "test_controller.py"],
+    "controller/shaper.py": ["test_outer_loop.py"],
+    "cosim/campaign/report.py": ["test_campaign_schema.py"],
     "controller/reference.py": ["test_controller_reference.py", "test_controller.py"],
-    "controller/kernel.py": ["test_controller_kernel.py", "test_controller_interface.py"],
     "controller/outer_loop.py": ["test_outer_loop.py"],
-    "controller/rise.py": ["test_controller.py", "test_controller_interface.py", "test_controller_closed_loop.py",
-                           "test_sdu.py"],
+    "controller/kernel.py": ["test_controller_kernel.py", "test_controller_interface.py"],
+    "cosim/sinks/mavlink_sink.py": ["test_mavlink_sink.py", "test_mavlink_device.py"],
+    "controller/rise.py": ["test_controller.py", "test_controller_interface.py", "test_sdu.py"],
 }
-"""Each module mutated, and the test files (in `tests/`) whose fast tests cover it."""
+"""Each module mutated, by its number of mutants, and the test files (in `tests/`) whose fast tests cover it; the
+closed-loop flights (`test_controller_closed_loop.py`) are left out: run as Python they take tens of seconds."""
 
 DESELECTED = ["tests/test_controller.py::test_controller_imports_only_numpy_and_stdlib"]
 """Tests that fail on any mutated copy: mutmut's copy of a module imports mutmut's switch between mutants."""
@@ -93,15 +93,19 @@ def mutant_glob(module: str) -> str:
 
 
 def score(module: str) -> dict:
-    """The counts of one module's mutants by mutmut's verdict, read from its results in `mutants/`."""
+    """One module's mutants by mutmut's verdict (a count each), and the names of those not killed (a list
+    each), read from its results in `mutants/` (which mutmut resets when the next module runs)."""
     from mutmut.stats import status_by_exit_code
 
     meta = json.loads((ROOT / "mutants" / f"{module}.meta").read_text())
     counts: dict[str, int] = {}
-    for exit_code in meta["exit_code_by_key"].values():
+    names: dict[str, list[str]] = {}
+    for name, exit_code in sorted(meta["exit_code_by_key"].items()):
         status = status_by_exit_code[exit_code]
         counts[status] = counts.get(status, 0) + 1
-    return counts
+        if status not in ("killed", "timeout"):
+            names.setdefault(status, []).append(name)
+    return {"counts": counts, "not killed": names}
 
 
 def table(scores: dict[str, dict]) -> str:
@@ -109,7 +113,7 @@ def table(scores: dict[str, dict]) -> str:
     lines = ["| module | mutants | killed | survived | no tests | other | score |", "|---|---:|---:|---:|---:|---:|---:|"]
     totals = [0, 0, 0, 0, 0]
     for module in [m for m in MODULES if m in scores]:
-        counts = scores[module]
+        counts = scores[module]["counts"]
         killed = counts.get("killed", 0) + counts.get("timeout", 0)
         row = [sum(counts.values()), killed, counts.get("survived", 0), counts.get("no tests", 0)]
         row.append(row[0] - sum(row[1:]))
