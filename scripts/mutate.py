@@ -45,7 +45,7 @@ FAST_TIER = ["-m", "not slow"]
 
 MODULES = {
     "controller/projection.py": ["test_controller.py", "test_projection_ball.py"],
-    "controller/airspeed_filter.py": ["test_outer_loop.py"],
+    "controller/airspeed_filter.py": ["test_outer_loop.py", "test_airspeed_filter_unit.py"],
     "controller/state.py": ["test_controller.py", "test_controller_interface.py"],
     "controller/sdu.py": ["test_sdu.py", "test_regressor.py"],
     "cosim/sinks/mavlink_params.py": ["test_mavlink_sink.py"],
