@@ -48,7 +48,7 @@ MODULES = {
     "controller/airspeed_filter.py": ["test_outer_loop.py", "test_airspeed_filter_unit.py"],
     "controller/state.py": ["test_controller.py", "test_controller_interface.py"],
     "controller/sdu.py": ["test_sdu.py", "test_regressor.py"],
-    "cosim/sinks/mavlink_params.py": ["test_mavlink_sink.py"],
+    "cosim/sinks/mavlink_params.py": ["test_mavlink_sink.py", "test_mavlink_params_unit.py"],
     "cosim/environment/noise.py": ["test_disturbances.py", "test_noise_formula.py"],
     "controller/regressor.py": ["test_regressor.py", "test_controller.py"],
     "controller/guided.py": ["test_outer_loop.py", "test_bridge.py"],
