@@ -46,7 +46,7 @@ FAST_TIER = ["-m", "not slow"]
 MODULES = {
     "controller/projection.py": ["test_controller.py", "test_projection_ball.py"],
     "controller/airspeed_filter.py": ["test_outer_loop.py", "test_airspeed_filter_unit.py"],
-    "controller/state.py": ["test_controller.py", "test_controller_interface.py"],
+    "controller/state.py": ["test_controller.py", "test_controller_interface.py", "test_state_packing.py"],
     "controller/sdu.py": ["test_sdu.py", "test_regressor.py"],
     "cosim/sinks/mavlink_params.py": ["test_mavlink_sink.py", "test_mavlink_params_unit.py"],
     "cosim/environment/noise.py": ["test_disturbances.py", "test_noise_formula.py"],
