@@ -47,7 +47,7 @@ MODULES = {
     "controller/projection.py": ["test_controller.py", "test_projection_ball.py"],
     "controller/airspeed_filter.py": ["test_outer_loop.py", "test_airspeed_filter_unit.py"],
     "controller/state.py": ["test_controller.py", "test_controller_interface.py", "test_state_packing.py"],
-    "controller/sdu.py": ["test_sdu.py", "test_regressor.py"],
+    "controller/sdu.py": ["test_sdu.py", "test_regressor.py", "test_sdu_edges.py"],
     "cosim/sinks/mavlink_params.py": ["test_mavlink_sink.py", "test_mavlink_params_unit.py"],
     "cosim/environment/noise.py": ["test_disturbances.py", "test_noise_formula.py"],
     "controller/regressor.py": ["test_regressor.py", "test_controller.py"],

@@ -15,11 +15,13 @@ from cosim.sinks.mavlink_params import PARAM_ID_MAX_CHARS, GainParams, ParamEntr
 
 @dataclass
 class Table:
-    """A `GainTable` with gain i in [i + 1, 10 (i + 1)], at 2 (i + 1); a request in range takes effect."""
+    """A `GainTable` with gain i in [i + 1, 10 (i + 1)], at 2 (i + 1). As the loop's, a request in range is
+    queued (`pending`) and takes effect at the next tick boundary (`tick`); `request` returns that value."""
 
     gain_names: tuple = ("K_1", "BETA_1", "GAMMA")
     values: dict = field(default_factory=dict)
     requests: list = field(default_factory=list)
+    pending: dict = field(default_factory=dict)
 
     def __post_init__(self):
         self.values = {name: 2.0 * (i + 1) for i, name in enumerate(self.gain_names)}
@@ -37,8 +39,12 @@ class Table:
     def request(self, name, value, sender=""):
         self.requests.append((name, value, sender))
         if value in self.range(name):
-            self.values[name] = value
-        return self.values[name]
+            self.pending[name] = value
+        return self.pending.get(name, self.values[name])
+
+    def tick(self):
+        self.values.update(self.pending)
+        self.pending.clear()
 
 
 LAYOUT = ["K_1", "BETA_1", "GAMMA", "K_1_MIN", "K_1_MAX", "BETA_1_MIN", "BETA_1_MAX", "GAMMA_MIN", "GAMMA_MAX"]
@@ -67,7 +73,9 @@ def test_a_set_in_range_takes_effect_and_one_outside_is_refused_with_the_value_i
     table = Table()
     params = GainParams(table)
     done = params.set("BETA_1", 20.0, "gcs")  # the upper bound itself is in range
-    assert done.entry == ParamEntry("BETA_1", 20.0, 1, 9) and not done.refused
+    # the reply carries the value that will be in effect, not the one still read until the tick boundary
+    assert done.entry == ParamEntry("BETA_1", 20.0, 1, 9) and not done.refused and table.get("BETA_1") == 4.0
+    table.tick()
     for bad in (1.5, 20.5, float("nan")):  # below BETA_1's lower bound (2), above its upper, NaN
         refused = params.set("BETA_1", bad, "gcs")
         assert refused.refused and refused.entry.value == 20.0
