@@ -52,7 +52,7 @@ MODULES = {
     "cosim/environment/noise.py": ["test_disturbances.py", "test_noise_formula.py"],
     "controller/regressor.py": ["test_regressor.py", "test_controller.py", "test_regressor_layout.py"],
     "controller/guided.py": ["test_outer_loop.py", "test_bridge.py", "test_guided_composition.py"],
-    "cosim/sinks/mavlink_transport.py": ["test_mavlink_device.py", "test_mavlink_sink.py"],
+    "cosim/sinks/mavlink_transport.py": ["test_mavlink_device.py", "test_mavlink_sink.py", "test_mavlink_transport_sockets.py"],
     "cosim/environment/gust_tracker.py": ["test_disturbances.py", "test_gust_formula.py"],
     "cosim/gains.py": ["test_gain_ranges.py", "test_controller.py"],
     "controller/shaper.py": ["test_outer_loop.py"],

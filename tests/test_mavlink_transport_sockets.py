@@ -1,0 +1,156 @@
+"""`cosim.sinks.mavlink_transport` on real sockets on 127.0.0.1 (and a Unix socket): what each link reads, whom
+it names, where it sends and when it cannot, as the module docstring says."""
+
+from __future__ import annotations
+
+import socket
+import time
+
+import pytest
+
+from cosim.errors import SimulationError
+from cosim.sinks.mavlink_device import parse_device
+from cosim.sinks.mavlink_transport import STREAM_BACKLOG_BYTES, open_transport
+
+WAIT_S = 2.0
+"""Longest wait for loopback delivery (it takes microseconds; the margin is for a busy machine)."""
+
+
+def free_port(kind: int = socket.SOCK_DGRAM) -> int:
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def receive(transport):
+    """The first read within WAIT_S, or None."""
+    end = time.monotonic() + WAIT_S
+    while time.monotonic() < end:
+        got = transport.receive()
+        if got is not None:
+            return got
+        time.sleep(0.002)
+    return None
+
+
+def test_udpin_sends_nowhere_until_it_is_told_the_ground_station_then_only_to_it():
+    port = free_port()
+    link = open_transport(parse_device(f"udpin:127.0.0.1:{port}"))
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    gcs.bind(("127.0.0.1", 0))
+    gcs.settimeout(WAIT_S)
+    try:
+        assert link.local_address == f"127.0.0.1:{port}"
+        assert link.receive() is None  # nothing waits: no block, no error
+        assert link.send(b"early") is False
+        gcs.sendto(b"hello", ("127.0.0.1", port))
+        data, sender = receive(link)
+        assert data == b"hello" and sender == f"127.0.0.1:{gcs.getsockname()[1]}"
+        link.set_destination(sender)
+        assert link.send(b"telemetry") is True
+        assert gcs.recvfrom(100) == (b"telemetry", ("127.0.0.1", port))
+    finally:
+        link.close()
+        gcs.close()
+
+
+def test_udpout_sends_to_its_peer_from_a_loopback_port_and_names_the_replies():
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    gcs.bind(("127.0.0.1", 0))
+    gcs.settimeout(WAIT_S)
+    link = open_transport(parse_device(f"udpout:127.0.0.1:{gcs.getsockname()[1]}"))
+    try:
+        assert link.send(b"x") is True
+        data, source = gcs.recvfrom(10)
+        assert data == b"x" and source[0] == "127.0.0.1" and link.local_address == f"127.0.0.1:{source[1]}"
+        gcs.sendto(b"reply", source)
+        assert receive(link) == (b"reply", f"127.0.0.1:{gcs.getsockname()[1]}")
+    finally:
+        link.close()
+        gcs.close()
+
+
+def test_a_udp_port_already_taken_is_one_simulation_error_naming_the_link():
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        text = f"udpin:127.0.0.1:{taken.getsockname()[1]}"
+        with pytest.raises(SimulationError, match=f"cannot open MAVLink link {text}: "):
+            open_transport(parse_device(text))
+
+
+def test_tcpin_reads_one_connection_then_accepts_the_next_when_it_closes():
+    port = free_port(socket.SOCK_STREAM)
+    link = open_transport(parse_device(f"tcpin:127.0.0.1:{port}"))
+    try:
+        assert link.local_address == f"127.0.0.1:{port}"
+        assert link.receive() is None and link.send(b"nobody") is False
+        first = socket.create_connection(("127.0.0.1", port), timeout=WAIT_S)
+        first.sendall(b"one")
+        assert receive(link) == (b"one", f"127.0.0.1:{first.getsockname()[1]}")
+        assert link.send(b"back") is True
+        assert first.recv(10) == b"back"
+        first.close()
+        end = time.monotonic() + WAIT_S
+        while link.send(b"") and time.monotonic() < end:  # until the link reads the close
+            assert link.receive() is None  # closed by the peer: nothing read
+            time.sleep(0.002)
+        assert link.send(b"lost") is False  # and no one to send to
+        second = socket.create_connection(("127.0.0.1", port), timeout=WAIT_S)
+        second.sendall(b"two")
+        assert receive(link) == (b"two", f"127.0.0.1:{second.getsockname()[1]}")
+        second.close()
+    finally:
+        link.close()
+
+
+def test_a_stream_keeps_at_most_its_backlog_unsent_and_drops_whole_packets_beyond():
+    port = free_port(socket.SOCK_STREAM)
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as server:
+        server.bind(("127.0.0.1", port))
+        server.listen(1)
+        link = open_transport(parse_device(f"tcp:127.0.0.1:{port}"))
+        peer, _ = server.accept()
+        try:
+            packet = b"p" * 1000
+            sent = 0
+            while link.send(packet):  # the peer reads nothing: the kernel's buffers fill, then the backlog
+                sent += 1
+                assert sent < 100_000, "the link never refused a packet"
+            assert len(link._backlog) <= STREAM_BACKLOG_BYTES
+            assert len(link._backlog) + len(packet) > STREAM_BACKLOG_BYTES
+            peer.setblocking(False)
+            received = 0
+            end = time.monotonic() + WAIT_S
+            while received < sent * len(packet) and time.monotonic() < end:
+                try:
+                    received += len(peer.recv(1 << 20))
+                except BlockingIOError:
+                    link.send(b"")  # flushes the backlog as the peer makes room
+                    time.sleep(0.001)
+            assert received == sent * len(packet)  # every accepted packet arrived whole, nothing else
+        finally:
+            peer.close()
+            link.close()
+
+
+def test_a_unix_socket_link_names_its_peer_by_path(tmp_path):
+    path = tmp_path / "gcs.sock"
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as server:
+        server.bind(str(path))
+        server.listen(1)
+        link = open_transport(parse_device(f"uds:{path}"))
+        peer, _ = server.accept()
+        try:
+            assert link.local_address == "unix"
+            peer.sendall(b"hi")
+            assert receive(link) == (b"hi", f"unix:{path}")
+            assert link.send(b"ok") is True and peer.recv(10) == b"ok"
+        finally:
+            peer.close()
+            link.close()
+
+
+def test_a_tcp_peer_that_does_not_listen_is_one_simulation_error():
+    port = free_port(socket.SOCK_STREAM)
+    with pytest.raises(SimulationError, match=f"cannot open MAVLink link tcp:127.0.0.1:{port}: "):
+        open_transport(parse_device(f"tcp:127.0.0.1:{port}"))
