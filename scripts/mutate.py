@@ -22,8 +22,8 @@ Run (from the repository's root, after `pip install -e ".[test,dev]"`):
     python scripts/mutate.py --table              # the table of the modules already run, no run
 
 then `mutmut show NAME` shows a mutant's change. The scores, and the names of the mutants not killed, are kept
-in `mutants/scores.json`; the scores are printed as a Markdown table, the one `scripts/MUTATION.md` holds. It is CPU-bound:
-a small module takes a minute or two, the law's modules (`controller/rise.py`, `controller/kernel.py`,
+in `mutants/scores.json`; the scores are printed as a Markdown table, the one `scripts/MUTATION.md` holds.
+It is CPU-bound: a small module takes a minute or two, the law's modules (`controller/rise.py`, `controller/kernel.py`,
 `controller/outer_loop.py`) several tens of minutes each on two cores; `--max-children` sets the number of
 mutants run at once (the default: the number of cores).
 
@@ -111,7 +111,8 @@ def score(module: str) -> dict:
 
 def table(scores: dict[str, dict]) -> str:
     """The Markdown table of `scores`: per module, mutants, killed, survived, no tests, other, score."""
-    lines = ["| module | mutants | killed | survived | no tests | other | score |", "|---|---:|---:|---:|---:|---:|---:|"]
+    lines = ["| module | mutants | killed | survived | no tests | other | score |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
     totals = [0, 0, 0, 0, 0]
     for module in [m for m in MODULES if m in scores]:
         counts = scores[module]["counts"]
