@@ -51,7 +51,7 @@ MODULES = {
     "cosim/sinks/mavlink_params.py": ["test_mavlink_sink.py", "test_mavlink_params_unit.py"],
     "cosim/environment/noise.py": ["test_disturbances.py", "test_noise_formula.py"],
     "controller/regressor.py": ["test_regressor.py", "test_controller.py", "test_regressor_layout.py"],
-    "controller/guided.py": ["test_outer_loop.py", "test_bridge.py", "test_guided_composition.py"],
+    "controller/guided.py": ["test_guided_composition.py", "test_outer_loop.py"],
     "cosim/sinks/mavlink_transport.py": ["test_mavlink_device.py", "test_mavlink_sink.py",
                                          "test_mavlink_transport_sockets.py"],
     "cosim/environment/gust_tracker.py": ["test_disturbances.py", "test_gust_formula.py"],
