@@ -62,6 +62,30 @@ def test_before_its_start_and_after_its_end_the_wind_is_the_one_calm_read_only_a
     assert tracker.wind_ned_mps(30, 20.0) is calm
 
 
+def test_the_constants_are_the_documented_row_and_an_adopted_row_is_the_trackers_state():
+    tracker = GustTracker(CosineGust(magnitude_mps=4.0, length_m=3.0, start_s=0.2, direction="up"), DT_S)
+    np.testing.assert_array_equal(tracker.constants(), [1.0, 20.0, 4.0, 3.0, -1.0])
+    row = np.array([0.0, 0.0])
+    tracker.wind_ned_mps(20, 10.0)
+    tracker.wind_ned_mps(21, 10.0)  # 0.1 m flown
+    tracker.adopt_state(row)
+    assert row[0] == pytest.approx(0.1, rel=ROUNDING)
+    row[0] = 2.5
+    assert tracker.distance_m == 2.5 and not tracker.finished
+    row[0] = 6.5
+    assert tracker.finished
+
+
+def test_a_vertical_wind_of_exactly_one_metre_per_second_is_not_taken_for_calm():
+    # U = 1 m/s and H = 1 m, 0.125 m a step: the 8th step after the start is at s = H exactly, w = 1.0
+    gust = CosineGust(magnitude_mps=1.0, length_m=1.0, start_s=0.0, direction="down")
+    tracker = GustTracker(gust, DT_S)
+    state, constants = np.zeros((1, 2)), tracker.constants()[None, :]
+    w_down, gust_mps = np.zeros((1, 9)), np.zeros(1)
+    vertical_winds_rows(0, 9, DT_S, np.array([True]), np.array([12.5]), constants, state, w_down, gust_mps)
+    assert w_down[0, 8] == 1.0 and gust_mps[0] == 1.0
+
+
 def test_without_a_gust_the_tracker_is_calm_and_finished():
     tracker = GustTracker(None, DT_S)
     assert tracker.finished and tracker.start_step == -1

@@ -3,7 +3,10 @@ it names, where it sends and when it cannot, as the module docstring says."""
 
 from __future__ import annotations
 
+import errno
+import os
 import socket
+import struct
 import time
 
 import pytest
@@ -54,6 +57,19 @@ def test_udpin_sends_nowhere_until_it_is_told_the_ground_station_then_only_to_it
         gcs.close()
 
 
+def test_only_udpbcast_may_broadcast_and_a_datagram_too_big_is_not_sent():
+    port = free_port()
+    bcast = open_transport(parse_device(f"udpbcast:127.255.255.255:{port}"))
+    plain = open_transport(parse_device(f"udpin:127.0.0.1:{free_port()}"))
+    try:
+        assert bcast._sock.getsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST) == 1
+        assert plain._sock.getsockopt(socket.SOL_SOCKET, socket.SO_BROADCAST) == 0
+        assert bcast.send(b"x" * 70_000) is False  # larger than any UDP datagram: the OSError is a False
+    finally:
+        bcast.close()
+        plain.close()
+
+
 def test_udpout_sends_to_its_peer_from_a_loopback_port_and_names_the_replies():
     gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     gcs.bind(("127.0.0.1", 0))
@@ -63,6 +79,7 @@ def test_udpout_sends_to_its_peer_from_a_loopback_port_and_names_the_replies():
         assert link.send(b"x") is True
         data, source = gcs.recvfrom(10)
         assert data == b"x" and source[0] == "127.0.0.1" and link.local_address == f"127.0.0.1:{source[1]}"
+        assert source[1] >= 1024  # an ephemeral port the system picks (bound as port 0)
         gcs.sendto(b"reply", source)
         assert receive(link) == (b"reply", f"127.0.0.1:{gcs.getsockname()[1]}")
     finally:
@@ -74,7 +91,7 @@ def test_a_udp_port_already_taken_is_one_simulation_error_naming_the_link():
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
         taken.bind(("127.0.0.1", 0))
         text = f"udpin:127.0.0.1:{taken.getsockname()[1]}"
-        with pytest.raises(SimulationError, match=f"cannot open MAVLink link {text}: "):
+        with pytest.raises(SimulationError, match=f"cannot open MAVLink link {text}: {os.strerror(errno.EADDRINUSE)}$"):
             open_transport(parse_device(text))
 
 
@@ -109,8 +126,9 @@ def test_a_stream_keeps_at_most_its_backlog_unsent_and_drops_whole_packets_beyon
         server.bind(("127.0.0.1", port))
         server.listen(1)
         link = open_transport(parse_device(f"tcp:127.0.0.1:{port}"))
-        peer, _ = server.accept()
+        peer, address = server.accept()
         try:
+            assert link.local_address == f"127.0.0.1:{address[1]}"
             packet = b"p" * 1000
             sent = 0
             while link.send(packet):  # the peer reads nothing: the kernel's buffers fill, then the backlog
@@ -131,6 +149,38 @@ def test_a_stream_keeps_at_most_its_backlog_unsent_and_drops_whole_packets_beyon
         finally:
             peer.close()
             link.close()
+
+
+def test_a_stream_whose_peer_resets_reads_nothing_sends_nothing_and_a_closed_link_neither():
+    port = free_port(socket.SOCK_STREAM)
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as server:
+        server.bind(("127.0.0.1", port))
+        server.listen(1)
+        link = open_transport(parse_device(f"tcp:127.0.0.1:{port}"))
+        peer, _ = server.accept()
+        peer.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        peer.close()  # linger 0: a reset, not an orderly close
+        time.sleep(0.05)
+        assert link.receive() is None  # the reset is read as the end of the link, no data
+        assert link.send(b"after") is False
+        link.close()
+        assert link.send(b"closed") is False and link.receive() is None
+
+
+def test_a_stream_send_into_a_reset_peer_drops_the_link():
+    port = free_port(socket.SOCK_STREAM)
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as server:
+        server.bind(("127.0.0.1", port))
+        server.listen(1)
+        link = open_transport(parse_device(f"tcp:127.0.0.1:{port}"))
+        peer, _ = server.accept()
+        peer.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        peer.close()
+        time.sleep(0.05)
+        end = time.monotonic() + WAIT_S
+        while link.send(b"x" * 100) and time.monotonic() < end:  # the send that meets the reset fails
+            time.sleep(0.002)
+        assert link.send(b"x") is False
 
 
 def test_a_unix_socket_link_names_its_peer_by_path(tmp_path):
