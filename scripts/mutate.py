@@ -56,7 +56,7 @@ MODULES = {
                                          "test_mavlink_transport_sockets.py"],
     "cosim/environment/gust_tracker.py": ["test_disturbances.py", "test_gust_formula.py"],
     "cosim/gains.py": ["test_gain_ranges.py", "test_controller.py"],
-    "controller/shaper.py": ["test_outer_loop.py"],
+    "controller/shaper.py": ["test_outer_loop.py", "test_shaper_filter.py"],
     "cosim/campaign/report.py": ["test_campaign_schema.py"],
     "controller/reference.py": ["test_controller_reference.py", "test_controller.py"],
     "controller/outer_loop.py": ["test_outer_loop.py"],
