@@ -13,7 +13,7 @@ import pytest
 
 from controller.airspeed_filter import AirspeedFilter
 from controller.guided import NO_GUIDANCE, FlightController
-from controller.outer_loop import V, Navigation, OuterLoop, Task
+from controller.outer_loop import HOLD_EXCITATION, V, Navigation, OuterLoop, Task
 from controller.rise import RiseGains
 from cosim.aircraft import load_linear_model
 from cosim.config import FlightConfig
@@ -63,7 +63,7 @@ def test_without_a_filter_the_law_gets_the_pitot_and_the_state_keeps_it(rise):
     np.testing.assert_array_equal(after.rise.data, rise_after.data)
     assert after.airspeed_mps == 1.2 + DATUM_MPS and after.wind_mps is None
     np.testing.assert_array_equal(controller.reference_output(after), rise.reference_output(rise_after))
-    with pytest.raises(ValueError, match="no outer loop"):
+    with pytest.raises(ValueError, match="^the paper's manoeuvre has no outer loop to give a task to$"):
         FlightController.with_task(after, Task())
 
 
@@ -96,3 +96,19 @@ def test_new_gains_are_the_laws_from_the_states_tick_on(rise):
     assert changed.rise.gains == other and changed.wind_mps is None
     np.testing.assert_array_equal(controller.telemetry(changed).K, rise.telemetry(rise.with_gains(state.rise,
                                                                                               other)).K)
+
+
+def test_the_excited_hold_starts_the_law_on_its_u_m_and_rate_and_the_filter_goes_on_under_it(rise):
+    outer = OuterLoop(rise.reference, rise.dt_s, DATUM_MPS, excitation=HOLD_EXCITATION)
+    f = AirspeedFilter(2.0, rise.dt_s)
+    controller = FlightController(rise, outer, f, DATUM_MPS)
+    task = Task(manoeuvre="hold", altitude_m=60.0, airspeed_mps=25.0)
+    state = controller.initial_state(Y0, GAINS, NAV, task)
+    u_m0, u_m_rate0 = outer.reference_input(outer.initial_state(NAV, task))
+    rise0 = rise.initial_state(Y0, GAINS, u_m0=u_m0, u_m_rate0=u_m_rate0)
+    np.testing.assert_array_equal(state.rise.data, rise0.data)
+    _, after = controller.step(state, Y1, NAV)
+    assert after.wind_mps == pytest.approx(1.5 + f.gain * ((1.2 + DATUM_MPS) - GROUND_MPS - 1.5), rel=1e-15)
+    shown, law = controller.telemetry(after), rise.telemetry(after.rise)
+    np.testing.assert_array_equal(shown.beta, law.beta)
+    assert shown.phi_norm == law.phi_norm and shown.airspeed_mps == GROUND_MPS + 1.5
