@@ -3,6 +3,7 @@ it names, where it sends and when it cannot, as the module docstring says."""
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import socket
@@ -120,7 +121,9 @@ def test_tcpin_reads_one_connection_then_accepts_the_next_when_it_closes():
         link.close()
 
 
-def test_a_stream_keeps_at_most_its_backlog_unsent_and_drops_whole_packets_beyond():
+@contextlib.contextmanager
+def tcp_client_link():
+    """(link, peer): a `tcp:` link connected to a server socket here, and the server's side of it."""
     port = free_port(socket.SOCK_STREAM)
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as server:
         server.bind(("127.0.0.1", port))
@@ -129,38 +132,43 @@ def test_a_stream_keeps_at_most_its_backlog_unsent_and_drops_whole_packets_beyon
         peer, address = server.accept()
         try:
             assert link.local_address == f"127.0.0.1:{address[1]}"
-            packet = b"p" * 1000
-            sent = 0
-            while link.send(packet):  # the peer reads nothing: the kernel's buffers fill, then the backlog
-                sent += 1
-                assert sent < 100_000, "the link never refused a packet"
-            assert len(link._backlog) <= STREAM_BACKLOG_BYTES
-            assert len(link._backlog) + len(packet) > STREAM_BACKLOG_BYTES
-            peer.setblocking(False)
-            received = 0
-            end = time.monotonic() + WAIT_S
-            while received < sent * len(packet) and time.monotonic() < end:
-                try:
-                    received += len(peer.recv(1 << 20))
-                except BlockingIOError:
-                    link.send(b"")  # flushes the backlog as the peer makes room
-                    time.sleep(0.001)
-            assert received == sent * len(packet)  # every accepted packet arrived whole, nothing else
+            yield link, peer
         finally:
             peer.close()
             link.close()
 
 
+def reset(peer: socket.socket) -> None:
+    """Close `peer` with a reset (linger 0), not an orderly close, and give loopback time to carry it."""
+    peer.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+    peer.close()
+    time.sleep(0.05)
+
+
+def test_a_stream_keeps_at_most_its_backlog_unsent_and_drops_whole_packets_beyond():
+    with tcp_client_link() as (link, peer):
+        packet = b"p" * 1000
+        sent = 0
+        while link.send(packet):  # the peer reads nothing: the kernel's buffers fill, then the backlog
+            sent += 1
+            assert sent < 100_000, "the link never refused a packet"
+        assert len(link._backlog) <= STREAM_BACKLOG_BYTES
+        assert len(link._backlog) + len(packet) > STREAM_BACKLOG_BYTES
+        peer.setblocking(False)
+        received = 0
+        end = time.monotonic() + WAIT_S
+        while received < sent * len(packet) and time.monotonic() < end:
+            try:
+                received += len(peer.recv(1 << 20))
+            except BlockingIOError:
+                link.send(b"")  # flushes the backlog as the peer makes room
+                time.sleep(0.001)
+        assert received == sent * len(packet)  # every accepted packet arrived whole, nothing else
+
+
 def test_a_stream_whose_peer_resets_reads_nothing_sends_nothing_and_a_closed_link_neither():
-    port = free_port(socket.SOCK_STREAM)
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as server:
-        server.bind(("127.0.0.1", port))
-        server.listen(1)
-        link = open_transport(parse_device(f"tcp:127.0.0.1:{port}"))
-        peer, _ = server.accept()
-        peer.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
-        peer.close()  # linger 0: a reset, not an orderly close
-        time.sleep(0.05)
+    with tcp_client_link() as (link, peer):
+        reset(peer)
         assert link.receive() is None  # the reset is read as the end of the link, no data
         assert link.send(b"after") is False
         link.close()
@@ -168,15 +176,8 @@ def test_a_stream_whose_peer_resets_reads_nothing_sends_nothing_and_a_closed_lin
 
 
 def test_a_stream_send_into_a_reset_peer_drops_the_link():
-    port = free_port(socket.SOCK_STREAM)
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as server:
-        server.bind(("127.0.0.1", port))
-        server.listen(1)
-        link = open_transport(parse_device(f"tcp:127.0.0.1:{port}"))
-        peer, _ = server.accept()
-        peer.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
-        peer.close()
-        time.sleep(0.05)
+    with tcp_client_link() as (link, peer):
+        reset(peer)
         end = time.monotonic() + WAIT_S
         while link.send(b"x" * 100) and time.monotonic() < end:  # the send that meets the reset fails
             time.sleep(0.002)
