@@ -23,9 +23,10 @@ Run (from the repository's root, after `pip install -e ".[test,dev]"`):
 
 then `mutmut show NAME` shows a mutant's change. The scores, and the names of the mutants not killed, are kept
 in `mutants/scores.json`; the scores are printed as a Markdown table, the one `scripts/MUTATION.md` holds.
-It is CPU-bound: a small module takes a minute or two, the law's modules (`controller/rise.py`, `controller/kernel.py`,
-`controller/outer_loop.py`) several tens of minutes each on two cores; `--max-children` sets the number of
-mutants run at once (the default: the number of cores).
+It is CPU-bound: a small module takes a minute or two, a module whose tests fly the controller or open
+sockets several minutes, the law's (`controller/rise.py`, `controller/kernel.py`, `controller/outer_loop.py`)
+tens of minutes each on two cores; mutmut first writes every module's mutants, once, in a few minutes.
+`--max-children` sets the number of mutants run at once (the default: the number of cores).
 
 A new test file that covers a module belongs in the module's entry of `MODULES`.
 """
@@ -33,6 +34,7 @@ A new test file that covers a module belongs in the module's entry of `MODULES`.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import subprocess
@@ -140,6 +142,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.child:
         run_module(args.child, args.max_children)
         return 0
+    if importlib.util.find_spec("mutmut") is None:
+        print('mutate: mutmut is not installed (pip install -e ".[dev]")', file=sys.stderr)
+        return 2
     unknown = [m for m in args.modules if m not in MODULES]
     if unknown:
         print(f"mutate: not a module of MODULES: {', '.join(unknown)}", file=sys.stderr)
