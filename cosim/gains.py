@@ -11,7 +11,7 @@ diagonal `K` in the box). "Measured" edges come from `scripts/gain_ranges.py`: t
 noise, the paper's gust, one family changed at a time on all four channels, the others at the paper's
 values; a value is inside when the flight completes with tracking inside the envelope of
 `cosim.analysis.metrics`. Run at 1 kHz and 500 Hz; every edge that moved with the rate moved as 1/dt
-(or dt), so it is stored as that product, the smaller of the two (README table):
+(or dt), so it is stored as that product, the smaller of the two (the table in `scripts/RESULTS.md`):
 
 | gain   | lower                                            | upper                                         |
 |--------|--------------------------------------------------|-----------------------------------------------|
@@ -29,9 +29,9 @@ The bounds travel as float32 (`PARAM_VALUE`), so each is rounded inwards to a fl
 that sets the bound it was shown gets it. Only requests are checked: the starting gains are the
 configuration's, whatever the rate (the paper's K = 300 is above K's bound below 304 Hz).
 
-Records: every request becomes a `GainChange` (tick, name, asked, before, after, outcome, sender). All
-accepted ones are kept (each is a change of the flight); refused ones are kept up to `MAX_REFUSED_RECORDS`
-and counted after that (`refused_unrecorded`; `cosim.records`).
+Records: every request becomes a `GainChange` (tick, name, asked, before, after, outcome, sender). Of the
+accepted ones and of the refused ones, the first and the last `RECORDS_KEPT` are kept and those in between
+counted (`accepted_unrecorded`, `refused_unrecorded`; `cosim.records`).
 """
 
 from __future__ import annotations
@@ -115,8 +115,8 @@ def _split(name: str) -> tuple[str, int | None]:
 
 
 class ControllerGains(RequestQueue):
-    """A `GainTable` over a `RiseGains`: `request` checks and queues, `apply` hands the loop the gains for the
-    next tick and records the requests."""
+    """A `GainTable` over a `RiseGains`: `request` checks and queues, `apply(k)` hands the loop the gains from
+    tick k on (the next block boundary, `cosim.observer.Observer`) and records the requests with k."""
 
     def __init__(self, gains: RiseGains, ranges: dict[str, GainRange]):
         super().__init__()

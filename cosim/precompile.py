@@ -3,16 +3,18 @@
 On a fresh install (or after a change of the source) numba has no machine code cached: the first flight
 compiles the kernels it needs (`cosim.compiled.first_compile_announced` says so), and each other kind of
 flight would compile its own on its first run (fused ticks, the outer loop, the paper plant, a fleet: 1-7 s
-each, measured after the README's flight). So at that first compile `start()` also starts `python -m
+each, measured after the README's first command). So at that first compile `start()` also starts `python -m
 cosim.precompile` in the background, at the lowest CPU priority: it flies a second or two of every kind of
 flight (`fly_every_kind`), which makes numba compile and cache their kernels, and a later command of any
 kind loads them instead (`tests/test_precompile.py` flies one of each kind after it and counts no compile).
-The README's flight flies 30 s in real time on one core; the background compile takes the other for about
-30 s (the README's cost section has the figures).
+The README's first command flies 30 s in real time on one core; the background compile takes the other for
+about as long (`scripts/BENCH.md` has the figures).
 
 One runs at a time per cache (a lock file in the temporary directory); a second exits at once. Its output is
-discarded. Ctrl-C in the terminal stops it along with the command that started it; once that command has
-ended it finishes alone. `COSIM_BACKGROUND_COMPILE=0` turns it off (the test suite does, but for its own test).
+discarded. It ends with the command that started it, by any path: Ctrl-C in the terminal, the command's end,
+a SIGKILL (`cosim.children`: the rule that every child process ends with its parent; what it compiled by
+then stays cached, and the next command's background compile goes on from there).
+`COSIM_BACKGROUND_COMPILE=0` turns it off (the test suite does, but for its own test).
 """
 
 from __future__ import annotations
@@ -41,10 +43,11 @@ def announcer(write: Callable[[str], None]) -> Callable[[str], None]:
 
 def start() -> None:
     """Start the background compile (module docstring), unless the environment sets `ENV` to 0; on POSIX
-    systems only (its lock and its priority are POSIX calls)."""
+    systems only (its lock and its priority are POSIX calls). Called by the thread that compiles, the main
+    thread of every command and of a pool's worker, which lives as long as its process (`cosim.children`)."""
     if os.environ.get(ENV, "") == "0" or os.name != "posix":
         return
-    subprocess.Popen([sys.executable, "-m", "cosim.precompile"], stdin=subprocess.DEVNULL,
+    subprocess.Popen([sys.executable, "-m", "cosim.precompile", str(os.getpid())], stdin=subprocess.DEVNULL,
                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, close_fds=True)
 
 
@@ -52,13 +55,11 @@ def fly_every_kind() -> None:
     """Fly a second or two of every kind of flight, in this process: the kernels each compiles are cached.
 
     The kinds: on JSBSim the hold, the paper's manoeuvre and the loiter, each in fused ticks and tick by tick
-    (an observer besides the recorder), with a gust to its end; the paper plant both ways; a fleet on each
-    plant, one flight traced."""
+    (`Retune`), with a gust to its end; the paper plant both ways; a fleet on each plant, one flight traced."""
     from cosim.config import FlightConfig
     from cosim.environment.gust import CosineGust
     from cosim.fleet import fly_fleet
     from cosim.flight import fly
-    from cosim.recorder import Recorder
 
     gust = CosineGust(start_s=0.2)  # 1.2 s long at 25 m/s: the flights meet its start, its ticks, its end
     paper = {"manoeuvre": "paper", "anti_windup": False, "airspeed_filter_rps": 0.0}
@@ -67,9 +68,24 @@ def fly_every_kind() -> None:
                FlightConfig(plant="paper", duration_s=1.6, gust=gust)]
     for config in flights:
         fly(config)
-        fly(config, [Recorder()])
+        fly(config, [Retune()])
     for config in (flights[1], flights[3]):
         fly_fleet([dataclasses.replace(config, seed=seed) for seed in (0, 1)], traces=[0])
+
+
+class Retune:
+    """An observer that sets K_1 to its own value after every tick, as a ground station could: every tick then
+    has a request pending, so the loop flies each tick by tick (`cosim.bridge.Loop._tick`), the flight
+    unchanged."""
+
+    def on_start(self, run) -> None:
+        self.gains = run.gains
+
+    def on_tick(self, tick) -> None:
+        self.gains.request("K_1", self.gains.get("K_1"))
+
+    def on_end(self, outcome) -> None:
+        pass
 
 
 @contextlib.contextmanager
@@ -88,7 +104,13 @@ def _only_one() -> Iterator[bool]:
         yield True
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    """`python -m cosim.precompile [PARENT_PID]`: compile every kind, ending with the process PARENT_PID (the
+    command that started it; by default the one that runs this)."""
+    from cosim.children import tie_to_parent
+
+    argv = sys.argv[1:] if argv is None else argv
+    tie_to_parent(int(argv[0]) if argv else os.getppid())
     signal.signal(signal.SIGINT, signal.default_int_handler)  # a pool's worker, which started it, ignores Ctrl-C
     os.nice(19)
     with _only_one() as mine:

@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cosim import blocks
+from cosim import blocks_jsbsim
 from cosim.blocks import FusedFlight
 from cosim.config import FlightConfig
 from cosim.environment.gust import CosineGust
@@ -13,7 +13,7 @@ from cosim.environment.noise import BLOCK_TICKS
 from cosim.flight import build_loop, fly
 from cosim.observer import Tick
 from cosim.plants import fdm_native
-from idle_observer import Idle
+from idle_observer import Idle, block_sizes, tick_by_tick
 
 # 4.5 s: the gust's ticks (from 0.5 s to about 1.7 s) fly tick by tick between blocks on the paper plant (in a
 # block of their own on JSBSim, whose 2.5 s flight also flies calm blocks after the gust), and the noise draws a
@@ -39,19 +39,15 @@ HOLD = FlightConfig(duration_s=2.5, gust=CosineGust(start_s=0.5))
                          ids=["gust", "calm", "diverging", "jsbsim", "jsbsim-diverging", "hold", "hold-pitot",
                               "loiter"])
 def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config, monkeypatch):
-    assert FusedFlight.for_loop(build_loop(config, [])[0], Tick()) is not None
-    assert FusedFlight.for_loop(build_loop(config, [Idle()])[0], Tick()) is None
-    blocks, fly_block = [], FusedFlight.fly
-
-    def spy(fused, k, end):
-        flown, suspect = fly_block(fused, k, end)
-        blocks.append(flown)
-        return flown, suspect
-
-    monkeypatch.setattr(FusedFlight, "fly", spy)
+    for observers in ([], [Idle()]):  # whoever watches
+        loop, recorder = build_loop(config, observers)
+        assert FusedFlight.for_loop(loop, Tick(), recorder) is not None
+    blocks = block_sizes(monkeypatch)
     ticks = []
     fast = fly(config, progress=ticks.append)
-    slow = fly(config, [Idle()])
+    with monkeypatch.context() as patched:
+        tick_by_tick(patched)
+        slow = fly(config, [Idle()])
     assert fast.outcome == slow.outcome
     assert ticks == list(range(fast.outcome.ticks_done - (fast.outcome.status == "diverged")))
     for name in slow.recording.channels:
@@ -67,7 +63,8 @@ def test_blocks_record_the_tick_by_tick_trace_bit_for_bit(config, monkeypatch):
 
 
 def test_the_hold_on_the_paper_plant_flies_tick_by_tick():
-    assert FusedFlight.for_loop(build_loop(dataclasses.replace(PAPER, manoeuvre="hold"), [])[0], Tick()) is None
+    loop, recorder = build_loop(dataclasses.replace(PAPER, manoeuvre="hold"), [])
+    assert FusedFlight.for_loop(loop, Tick(), recorder) is None
 
 
 CALM_JSBSIM = FlightConfig(plant="jsbsim", duration_s=0.6, gust=None, manoeuvre="paper", airspeed_filter_rps=0.0)
@@ -76,20 +73,18 @@ CALM_JSBSIM = FlightConfig(plant="jsbsim", duration_s=0.6, gust=None, manoeuvre=
 @pytest.mark.slow
 @pytest.mark.parametrize("channel", [True, False], ids=["channel", "bindings"])
 def test_a_ctrl_c_inside_a_jsbsim_block_keeps_the_ticks_recorded(monkeypatch, channel):
-    if channel and not fdm_native.available():
-        pytest.skip("JSBSim's compiled channel is not in use here")
     if not channel:
-        monkeypatch.setattr(fdm_native, "addresses", lambda wrappers: None)
+        monkeypatch.setenv(fdm_native.ENV, "0")
     whole = fly(CALM_JSBSIM)
     loop, recorder = build_loop(CALM_JSBSIM, [])
     if channel:  # Python raises a Ctrl-C that came during a compiled call when the call returns
-        block = blocks._jsbsim_block
+        block = blocks_jsbsim._jsbsim_block
 
         def interrupted_on_return(*args):
             block(*args)
             raise KeyboardInterrupt
 
-        monkeypatch.setattr(blocks, "_jsbsim_block", interrupted_on_return)
+        monkeypatch.setattr(blocks_jsbsim, "_jsbsim_block", interrupted_on_return)
         recorded = 256  # the first block's ticks
     else:
         steps = {"n": 0}
@@ -111,13 +106,13 @@ def test_a_ctrl_c_inside_a_jsbsim_block_keeps_the_ticks_recorded(monkeypatch, ch
         np.testing.assert_array_equal(recording[name], whole.recording[name][:recorded], err_msg=name)
 
 
-@pytest.mark.skipif(not fdm_native.available(), reason="JSBSim's compiled channel is not in use here")
 @pytest.mark.parametrize("config", [dataclasses.replace(CALM_JSBSIM, duration_s=2.0, gust=CosineGust(start_s=0.5)),
                                     HOLD], ids=["jsbsim", "hold"])
 def test_jsbsim_blocks_through_the_channel_are_the_blocks_through_the_bindings(monkeypatch, config):
     through_channel = fly(config)
-    monkeypatch.setattr(fdm_native, "addresses", lambda wrappers: None)
+    monkeypatch.setenv(fdm_native.ENV, "0")
     through_bindings = fly(config)
+    assert (through_channel.channel.name, through_bindings.channel.name) == ("native", "bindings")
     assert through_channel.outcome == through_bindings.outcome
     for name in through_bindings.recording.channels:
         np.testing.assert_array_equal(through_channel.recording[name], through_bindings.recording[name],

@@ -34,7 +34,7 @@ from cosim.config import FlightConfig
 from cosim.environment.gust import CosineGust
 from cosim.fleet import fly_fleet
 from cosim.flight import fly
-from cosim.recorder import Recorder
+from cosim.precompile import Retune
 from cosim.studies.paper_tables import study_campaign
 
 gust = CosineGust()  # at 10 s: longer flights than the background's, their gusts later
@@ -43,7 +43,7 @@ for config in (FlightConfig(duration_s=12.0, gust=gust), FlightConfig(duration_s
                FlightConfig(duration_s=12.0, gust=gust, manoeuvre="loiter"),
                FlightConfig(plant="paper", duration_s=12.0, gust=gust)):
     fly(config)
-    fly(dataclasses.replace(config, duration_s=3.0), [Recorder()])
+    fly(dataclasses.replace(config, duration_s=3.0, gust=CosineGust(start_s=2.5)), [Retune()])
 study = cases.flights(study_campaign(2, 0, 1000.0, 2000.0))  # cosim paper's table rows, each one fleet
 for label in sorted({f.controller for f in study}):
     fly_fleet([f.config for f in study if f.controller == label])
@@ -89,7 +89,7 @@ def test_the_first_compile_of_a_command_starts_it_unless_the_environment_says_0(
 
         assert double(3) == 6 and double(1.5) == 3.0  # two compiles, one start
     assert said == [compiled.FIRST_COMPILE_NOTICE]
-    assert started == [[sys.executable, "-m", "cosim.precompile"]]
+    assert started == [[sys.executable, "-m", "cosim.precompile", str(os.getpid())]]  # tied to this process
     monkeypatch.setenv(precompile.ENV, "0")  # as the suite runs (conftest.py)
     precompile.start()
     assert len(started) == 1

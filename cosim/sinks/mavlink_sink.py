@@ -7,8 +7,8 @@ real time when the loop is paced to real time.
 
 | message             | rate   | content                                                                   |
 |---------------------|--------|---------------------------------------------------------------------------|
-| HEARTBEAT           | 1 Hz   | MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_GENERIC, MAV_STATE_ACTIVE, armed+auto, |
-|                     |        | custom_mode = the manoeuvre (`cosim.sinks.mavlink_guidance`)              |
+| HEARTBEAT           | 1 Hz   | MAV_TYPE_FIXED_WING, MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_STATE_ACTIVE, armed |
+|                     |        | +auto, custom_mode = the manoeuvre's ArduPlane mode (`mavlink_guidance`)  |
 | SYS_STATUS          | 1 Hz   | `SENSORS` present, enabled, healthy; no geofence (present 0, health 1 =   |
 |                     |        | "no breach", so ground stations report none); battery unknown             |
 | HOME_POSITION       | 0.5 Hz | home: the ground point below the start (lat/lon 1e-7 deg, alt mm MSL),    |
@@ -37,10 +37,25 @@ packet must carry a valid signature (unsigned ones, and forged or replayed ones,
 `unsigned` and dropped), from any address; telemetry is signed and goes to the named peer or to the
 sender of the first signed GCS heartbeat.
 
-Incoming traffic is read without blocking on every tick: at most `MAX_READS_PER_TICK` reads and
-`MAX_MESSAGES_PER_TICK` trusted messages (the rest are counted in `over_budget`):
+Blocks: the loop hands the sink the rows of its ticks every `cadence_ticks` ticks (the shortest stream's
+period: 20 at 1 kHz; `cosim.observer.Observer`), ending on a tick of that period, and the sink sends every
+stream from its rows at the ticks above: the same messages, with the same content, as tick by tick. What
+differs from a call per tick: incoming traffic is read once per call, at its last row, within the budget of
+all the call's ticks (what a ground station asks takes effect at the next tick, so within `cadence_ticks`
+of its arrival, 20 ms at the defaults), and the answers to it (and a STATUSTEXT of a reposition) go out
+after the streams of the earlier rows of that call, before those of the last row, as they do at a tick.
+
+Incoming traffic is read without blocking on every call of the sink, within a budget:
+per tick covered, at most `MAX_READS_PER_TICK` reads and `MAX_MESSAGES_PER_TICK` trusted messages, and in a
+paced run at most `POLL_SHARE` of the wall time the call is given (its ticks' sim time over the speed,
+`poll_allowance_s`), on average: the wall time a call's reading takes beyond its allowance (one read and its
+parse cannot be cut short) is a debt the next calls repay by reading less, or nothing, so that a flood can
+slow neither the loop nor real time. A run as fast as possible has the read and message caps only, so its
+counts do not depend on the machine. What is shed is counted in `over_budget`: the trusted messages past a
+cap or the time, and the datagrams left unread that the kernel then dropped (`mavlink_transport`'s
+`dropped`; a stream link drops nothing: its peer waits). Then:
 - PARAM_REQUEST_LIST / PARAM_REQUEST_READ / PARAM_SET: see `cosim.sinks.mavlink_params`; a list goes out
-  `PARAMS_PER_TICK` per tick, and a new request starts it again.
+  `PARAMS_PER_TICK` per tick of the call, and a new request starts it again.
 - COMMAND_LONG / COMMAND_INT: `cosim.sinks.mavlink_commands` (a table of handlers; unknown commands
   get MAV_RESULT_UNSUPPORTED). Served here: MAV_CMD_GET_HOME_POSITION, and MAV_CMD_REQUEST_MESSAGE for
   HOME_POSITION and every streamed message (others UNSUPPORTED), and with an outer loop
@@ -52,7 +67,8 @@ Incoming traffic is read without blocking on every tick: at most `MAX_READS_PER_
   cannot be checked), are counted in `unparseable`; a UDP datagram is
   parsed on its own, so bytes left over from a garbled one never swallow the next.
 
-Counters (`MavlinkStats`): `received` = `handled` + `untrusted` + `unsigned` + `over_budget`; `refused`
+Counters (`MavlinkStats`): `received` = `handled` + `untrusted` + `unsigned` + `over_budget` (a datagram
+the kernel dropped counts once in `received` and in `over_budget`: its messages are never known); `refused`
 counts the handled writes that were refused (a PARAM_SET outside its range or of a read-only bound, a
 command not ACCEPTED); `sent` the messages that left.
 
@@ -65,16 +81,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from dataclasses import dataclass
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
-from controller.outer_loop import MANOEUVRES
 from cosim.errors import UsageError
-from cosim.observer import GUIDANCE_SLOTS, Outcome, RunInfo, Tick
+from cosim.observer import GUIDANCE_SLOTS, TICK_SLICES, Outcome, RunInfo, Tick
 from cosim.sinks.mavlink_commands import Command, CommandTable
 from cosim.sinks.mavlink_device import DEFAULT_URL, parse_device
-from cosim.sinks.mavlink_guidance import (MODE_FLAGS, custom_mode, manoeuvre_text, nav_controller_output,
+from cosim.sinks.mavlink_guidance import (heartbeat, manoeuvre_of, manoeuvre_text, nav_controller_output,
                                           reposition_handler)
 from cosim.sinks.mavlink_params import GainParams, ParamEntry
 from cosim.sinks.mavlink_signing import make_codecs
@@ -99,6 +116,11 @@ ERROR_NAMES = tuple(f"E_{symbol.upper()}" for symbol in OUTPUT_SYMBOLS)
 
 MAX_READS_PER_TICK = 8
 MAX_MESSAGES_PER_TICK = 32
+POLL_SHARE = 0.1
+"""The share of a call's wall time that incoming traffic may take on average in a paced run: a ground
+station's traffic (tens of messages a second, each handled in a small part of a tick) fits many times over,
+and the rest of the period is left to the flight's ticks and to the other processes of a shared machine (a
+quarter, tried under the issue's flood on a loaded machine, still lost real time)."""
 PARAMS_PER_TICK = 8
 SENSORS = (
     mavlink2.MAV_SYS_STATUS_SENSOR_3D_GYRO
@@ -121,12 +143,20 @@ _STATUSTEXT_CHARS = 50
 _MANOEUVRE, _CENTRE_NORTH, _CENTRE_EAST = (GUIDANCE_SLOTS[name] for name in ("manoeuvre", "centre_north_m",
                                                                              "centre_east_m"))
 _IMU_FIELDS_ACCEL_GYRO_PRESSURE_ALT = 0b111111 | (1 << 11)
+_FLOWN = [TICK_SLICES["guidance"].start + slot for slot in (_MANOEUVRE, _CENTRE_NORTH, _CENTRE_EAST)]
+"""The columns of a row (`Tick.data`) that say what is flown: a change is told in a STATUSTEXT."""
 
 
 def parse_mavlink_url(text: str) -> str | None:
     """The `--mavlink URL|off` value: None for 'off', else the device string, checked (`parse_device`)."""
     device = parse_device(text)
     return None if device is None else device.text
+
+
+def poll_allowance_s(n_ticks: int, control_dt_s: float, speed: float) -> float:
+    """Wall time [s] the incoming traffic of a call covering `n_ticks` ticks may take: `POLL_SHARE` of the
+    wall time the call is given, `n_ticks * control_dt_s / speed`; unbounded (inf) as fast as possible."""
+    return math.inf if speed <= 0 else POLL_SHARE * n_ticks * control_dt_s / speed
 
 
 def period_ticks(rate_hz: float, control_dt_s: float) -> int:
@@ -218,7 +248,15 @@ class MavlinkSink:
         self._streams: tuple = ()
         self._run: RunInfo | None = None
         self._tick = Tick()
+        self._rows_tick = Tick()
+        """The row `on_block` sends from."""
         self._said: tuple | None = None
+        self.cadence_ticks = 1
+        """`cosim.observer.Observer`: the shortest period of the streams, in ticks (set by `on_start`)."""
+        self._guided = False
+        self._allowance_s = 0.0
+        """Wall time the next poll may take [s]; below 0 after an overrun, a debt (module docstring)."""
+        self._dropped_seen = 0
 
     # --- Observer -------------------------------------------------------------------------------
 
@@ -229,27 +267,61 @@ class MavlinkSink:
         self._param_next = None
         self._said = None
         self._statustext_id = 0
+        self._allowance_s = 0.0
+        self._dropped_seen = 0
         outer = run.manoeuvre != "paper"
         self._streams = tuple(
             (period_ticks(rate_hz, run.control_dt_s), self._senders[name]) for name, rate_hz in STREAM_RATES_HZ
             if outer or name != "NAV_CONTROLLER_OUTPUT"
         )
+        self.cadence_ticks = min(period for period, _ in self._streams)
+        self._guided = False  # a reposition was accepted: the loiter is a ground station's (GUIDED)
         if run.tasks is not None:
             self.commands.register(mavlink2.MAV_CMD_DO_REPOSITION,
-                                   reposition_handler(run.tasks, run.home_alt_m, self._send_statustext))
+                                   reposition_handler(run.tasks, run.home_alt_m, self._send_statustext,
+                                                      self._guide))
         self._link = open_transport(self.device)
         self.peer = None if self.device.waits else self.device.peer_name
         self._tx, self._rx = make_codecs(self.system_id, self.component_id, self.key)
 
+    def on_block(self, rows: np.ndarray, saturated: np.ndarray, k0: int) -> None:
+        """Rows of ticks k0 .. (`cosim.observer.Observer`; the cadence is `cadence_ticks`): for each row at
+        which a stream is due or the manoeuvre changes, in order, what `on_tick` sends there; at the last
+        row the incoming traffic is read, once, and up to `PARAMS_PER_TICK` parameters per row go out."""
+        n = rows.shape[0]
+        flown = rows[:, _FLOWN]
+        before = np.array(self._said if self._said is not None else (math.nan,) * len(_FLOWN))
+        changed = np.any(flown != np.vstack((before, flown[:-1])), axis=1)
+        due = set(np.flatnonzero(changed).tolist())
+        for period, _ in self._streams:
+            due.update(range((-k0) % period, n, period))
+        due.add(n - 1)
+        tick = self._rows_tick
+        for j in sorted(due):
+            tick.k = k0 + j
+            tick.data[:] = rows[j]
+            tick.saturated[:] = saturated[j]
+            self._at(tick, n if j == n - 1 else 0)
+
+    def _guide(self) -> None:
+        self._guided = True
+
     def on_tick(self, tick: Tick) -> None:
+        """One tick (the loop hands the sink blocks, `on_block`; this serves a caller of its own)."""
+        self._at(tick, 1)
+
+    def _at(self, tick: Tick, ticks_read: int) -> None:
+        """What tick `tick` sends: the manoeuvre when it changed, then, when `ticks_read` > 0, the incoming
+        traffic (once) and `ticks_read` ticks' parameters, then the streams due."""
         self._tick = tick
         g = tick.guidance
         flown = (g[_MANOEUVRE], g[_CENTRE_NORTH], g[_CENTRE_EAST])
         if flown != self._said:
             self._said = flown
             self._send_statustext(manoeuvre_text(tick))
-        self._poll()
-        self._send_param_batch()
+        if ticks_read:
+            self._poll(ticks_read)
+            self._send_param_batch(ticks_read)
         for period, send in self._streams:
             if tick.k % period == 0:
                 send(tick)
@@ -275,19 +347,11 @@ class MavlinkSink:
             self.stats.sent += 1
 
     def _send_heartbeat(self, tick: Tick) -> None:
-        self._send(
-            self._tx.heartbeat_encode(
-                mavlink2.MAV_TYPE_FIXED_WING,
-                mavlink2.MAV_AUTOPILOT_GENERIC,
-                mavlink2.MAV_MODE_FLAG_SAFETY_ARMED | mavlink2.MAV_MODE_FLAG_AUTO_ENABLED | MODE_FLAGS,
-                custom_mode(tick),
-                mavlink2.MAV_STATE_ACTIVE,
-            )
-        )
+        self._send(heartbeat(self._tx, tick, self._guided))
 
     def _send_sys_status(self, tick: Tick) -> None:
         # Battery unknown: voltage UINT16_MAX, current -1, remaining -1. No geofence: absent, not breached.
-        flown = MANOEUVRES[custom_mode(tick)]
+        flown = manoeuvre_of(tick)
         sensors = SENSORS | {"paper": 0, "hold": OUTER_LOOP_SENSORS, "loiter": LOITER_SENSORS}[flown]
         health = sensors | mavlink2.MAV_SYS_STATUS_GEOFENCE
         self._send(self._tx.sys_status_encode(sensors, sensors, health, 0, 65535, -1, -1, 0, 0, 0, 0, 0, 0))
@@ -378,9 +442,27 @@ class MavlinkSink:
 
     # --- incoming -------------------------------------------------------------------------------
 
-    def _poll(self) -> None:
-        budget = MAX_MESSAGES_PER_TICK
-        for _ in range(MAX_READS_PER_TICK):
+    def _poll(self, n_ticks: int = 1) -> None:
+        """Read and handle incoming traffic within the budget of a call covering `n_ticks` ticks."""
+        share = poll_allowance_s(n_ticks, self._run.control_dt_s, self._run.speed)
+        self._allowance_s = min(self._allowance_s + share, share)  # a debt is carried, unused time not saved
+        if self._allowance_s <= 0:
+            return
+        start = time.perf_counter()
+        deadline = start + self._allowance_s
+        try:
+            self._read(MAX_READS_PER_TICK * n_ticks, MAX_MESSAGES_PER_TICK * n_ticks, deadline)
+        finally:
+            self._allowance_s -= time.perf_counter() - start
+            dropped = self._link.dropped - self._dropped_seen
+            self._dropped_seen += dropped
+            self.stats.received += dropped
+            self.stats.over_budget += dropped
+
+    def _read(self, reads: int, messages: int, deadline: float) -> None:
+        for _ in range(reads):
+            if time.perf_counter() >= deadline:
+                return
             read = self._link.receive()
             if read is None:
                 return
@@ -389,10 +471,10 @@ class MavlinkSink:
                 self.stats.received += 1
                 if not self._trusted(message, sender):
                     continue
-                if budget == 0:
+                if messages == 0 or time.perf_counter() >= deadline:
                     self.stats.over_budget += 1
                     continue
-                budget -= 1
+                messages -= 1
                 self.stats.handled += 1
                 self._handle(message, sender)
 
@@ -446,10 +528,11 @@ class MavlinkSink:
     def _on_param_request_list(self, message, sender: str) -> None:
         self._param_next = 0
 
-    def _send_param_batch(self) -> None:
+    def _send_param_batch(self, ticks: int) -> None:
+        """The next parameters of a list being sent, `PARAMS_PER_TICK` per tick of `ticks`."""
         if self._param_next is None:
             return
-        stop = min(self._params.count, self._param_next + PARAMS_PER_TICK)
+        stop = min(self._params.count, self._param_next + PARAMS_PER_TICK * ticks)
         for index in range(self._param_next, stop):
             self._send_param(self._params.entry(index))
         self._param_next = None if stop == self._params.count else stop

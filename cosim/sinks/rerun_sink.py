@@ -10,7 +10,7 @@ without it, `default_rerun_target` spawns a viewer when a display and a viewer b
   (`rr.GrpcServerSink`), and serves the web viewer on 127.0.0.1:PORT (default 9090) from a
   `rerun --serve-web --bind 127.0.0.1` child pointed at it. `rr.serve_grpc` and `rr.serve_web_viewer`
   would bind 0.0.0.0 and take no address, hence this pair. The page is `web_url`; the data stay there
-  until `close()`.
+  until `close()`. The child ends with this process, even on SIGKILL (`cosim.children`).
 - A viewer that cannot be reached (`spawn`, `connect`) is replaced by a recording to `flight.rrd`, with one
   warning line naming `--rerun save=PATH`: the run's data are never dropped for want of a viewer. A viewer
   that was reached is also teed to a temporary file; if it goes away during the run (its window could not
@@ -21,18 +21,19 @@ without it, `default_rerun_target` spawns a viewer when a display and a viewer b
 `on_start` opens if that has not happened. `on_end` sends what is buffered and the outcome and flushes;
 `log_summary(text)` adds the summary document; `close()` ends the stream and stops the web viewer.
 
-Chunking: `on_tick` only copies the tick into preallocated numpy buffers. When a chunk is full (and at
-`on_end`) the buffers go out with one `send_columns` call per entity (`SENDS_PER_CHUNK`, see
+Chunking: the loop hands the sink whole blocks of rows (`on_block`, no cadence: `cosim.observer.Observer`),
+which it only copies into a preallocated buffer of rows (`on_tick` is one row's block). When a chunk is full
+(and at `on_end`) the buffers go out with one `send_columns` call per entity (`SENDS_PER_CHUNK`, see
 `rerun_blueprint`) plus one `log` of the flown path's new segment. A chunk is `LIVE_CHUNK_S` of sim time
-in a real-time run (what a viewer shows lags by at most that) and at least `BATCH_CHUNK_TICKS` ticks in
-a run as fast as possible (each `send_columns` costs ~0.1 ms, so big chunks keep `on_tick` cheap). The
-3D pose is decimated to `POSE_RATE_HZ`.
+in a real-time run (what a viewer shows lags by at most that and a block, `cosim.tick_ops.BLOCK_TICKS`) and
+at least `BATCH_CHUNK_TICKS` ticks in a run as fast as possible (each `send_columns` costs ~0.1 ms, so big
+chunks keep the hand-over cheap). A chunk holds the same ticks however the blocks fell, so what is sent
+does not depend on them. The 3D pose is decimated to `POSE_RATE_HZ`.
 """
 
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import re
 import shutil
@@ -49,10 +50,11 @@ from urllib.parse import quote, urlsplit
 import numpy as np
 import rerun as rr
 
+from cosim import children
 from cosim.errors import SimulationError
 from cosim.geodesy import continuous_heading_deg
 from controller.outer_loop import Guidance
-from cosim.observer import GUIDANCE_SLOTS, TICK_SLICES, GainChange, Outcome, RunInfo, Tick
+from cosim.observer import GUIDANCE_SLOTS, TICK_SLICES, TICK_WIDTH, GainChange, Outcome, RunInfo, Tick
 from cosim.sinks import rerun_blueprint as layout
 from cosim.sinks import rerun_target  # its find_viewer and has_display, looked up at each call
 from cosim.sinks.rerun_target import DEFAULT_SAVE_PATH, DEFAULT_URL, LOOPBACK, RerunTarget, port_of
@@ -82,6 +84,14 @@ _OUTER_COMMANDS = [GUIDANCE_SLOTS[name] for name in ("roll_cmd_rad", "pitch_cmd_
 _OUTER_ACTUALS = [TICK_SLICES[name].start for name in ("roll_rad", "pitch_rad", "altitude_m", "airspeed_mps",
                                                        "yaw_rad")]
 """The outer-loop buffer's columns: the commands (slots of `Tick.guidance`) and the actual values (`Tick.data`)."""
+_T_S, _PHI_NORM = TICK_SLICES["t_s"].start, TICK_SLICES["phi_norm"].start
+_Y, _Y_REF, _Y_MEAS, _E, _U_APPLIED, _U_CMD, _K, _BETA, _GUST, _WIND, _GUIDANCE, _POSITION = (
+    TICK_SLICES[name] for name in ("y", "y_ref", "y_meas", "e", "u_applied", "u_cmd", "K", "beta", "gust_ned_mps",
+                                   "wind_ned_mps", "guidance", "position_ned_m"))
+_RPY = [TICK_SLICES[name].start for name in ("roll_rad", "pitch_rad", "yaw_rad")]
+_ATTITUDE = _RPY + [TICK_SLICES[name].start for name in ("alpha_rad", "beta_rad")]
+_FLIGHT = [TICK_SLICES[name].start for name in ("airspeed_mps", "altitude_m")]
+"""Where the chunk's buffers read a row (`Tick.data`)."""
 _OUTCOME_LEVELS = {"completed": rr.TextLogLevel.INFO, "diverged": rr.TextLogLevel.ERROR}
 
 
@@ -122,7 +132,8 @@ def step_history(initial: Mapping[str, float], changes: Sequence[GainChange], na
                  last_k: int) -> tuple[np.ndarray, np.ndarray]:
     """Ticks `(n,)` and values `(n, len(names))` drawing gains that are constant between changes as steps:
     tick 0, then for each accepted change of one of `names` at tick k (in force from k) the ticks k - 1 (old
-    values) and k (new), then `last_k`."""
+    values) and k (new), then `last_k`. Past `cosim.records`' cap the changes between the first and the last
+    recorded ones are missing: the steps join the two with the last value recorded before the gap."""
     current = {name: float(initial[name]) for name in names}
     ticks, rows = [0], [[current[n] for n in names]]
     for change in changes:
@@ -143,36 +154,24 @@ def step_history(initial: Mapping[str, float], changes: Sequence[GainChange], na
 
 
 class _TickBuffer:
-    """Preallocated rows of one chunk. Slots follow `cosim.observer`; `inputs[:, :, 2:]` hold the constant limits."""
+    """Preallocated rows of one chunk, as the loop hands them (`Tick.data` and the saturation flags) from tick
+    `k0` on; the series are cut from them when the chunk is sent. `inputs` holds the constant limits."""
 
-    def __init__(self, n_rows: int, n_pose_rows: int, u_min: np.ndarray, u_max: np.ndarray) -> None:
+    def __init__(self, n_rows: int, u_min: np.ndarray, u_max: np.ndarray) -> None:
         self.n = 0
-        self.t_s = np.zeros(n_rows)
-        self.outputs = np.zeros((n_rows, 4, 3))  # [channel, (y, y_ref, y_meas)]
-        self.e = np.zeros((n_rows, 4))
+        self.k0 = 0
+        self.rows = np.zeros((n_rows, TICK_WIDTH))
+        self.saturated = np.zeros((n_rows, 4))
         self.inputs = np.zeros((n_rows, 4, 4))  # [input, (applied, commanded, min, max)]
         self.inputs[:, :, 2] = u_min
         self.inputs[:, :, 3] = u_max
         self.input_columns = [[0, 1] + [2] * bool(np.isfinite(lo)) + [3] * bool(np.isfinite(hi))
                               for lo, hi in zip(u_min, u_max)]
         """Per input, the columns sent: applied, commanded, and the limits that exist."""
-        self.saturated = np.zeros((n_rows, 4))
-        self.K = np.zeros((n_rows, 4))
-        self.beta = np.zeros((n_rows, 4))
-        self.phi_norm = np.zeros(n_rows)
-        self.attitude = np.zeros((n_rows, 5))  # [roll, pitch, yaw, alpha, beta] rad
-        self.gust = np.zeros((n_rows, 3))  # NED m/s
-        self.wind = np.zeros((n_rows, 3))  # NED m/s
-        self.flight = np.zeros((n_rows, 2))  # [airspeed_mps, altitude_m]
-        self.outer = np.zeros((n_rows, 5, 2))  # [bank, pitch, altitude, airspeed, heading] x [commanded, actual]
-        self.n_pose = 0
-        self.pose_t_s = np.zeros(n_pose_rows)
-        self.position_ned_m = np.zeros((n_pose_rows, 3))
-        self.rpy_rad = np.zeros((n_pose_rows, 3))  # [roll, pitch, yaw]
 
     @property
     def full(self) -> bool:
-        return self.n == self.t_s.shape[0]
+        return self.n == self.rows.shape[0]
 
 
 class RerunSink:
@@ -244,8 +243,9 @@ class RerunSink:
             return "no rerun viewer binary found"
         if not rerun_target.has_display(os.environ):
             return "no display for the rerun viewer"
-        return _start_and_wait([str(viewer), "--bind", LOOPBACK, "--port", str(port_of(url)), "--expect-data-soon"],
-                               port_of(url))[1]
+        return _start_and_wait([str(rerun_target.binary_of(viewer)), "--bind", LOOPBACK, "--port", str(port_of(url)),
+                                "--expect-data-soon"],
+                               port_of(url))[1]  # the user's window, not tied: it stays after the flight
 
     def _connect(self, rec: rr.RecordingStream, blueprint) -> None:
         """Stream to the viewer, and tee to a temporary file in case it goes away."""
@@ -284,8 +284,9 @@ class RerunSink:
             raise SimulationError("--rerun serve needs the rerun binary (it serves the web viewer); none was found")
         server = rr.GrpcServerSink(bind_ip=LOOPBACK, port=self.target.grpc_port)
         rec.set_sinks(server, default_blueprint=blueprint)
-        web, problem = _start_and_wait([str(viewer), "--serve-web", "--bind", LOOPBACK, "--web-viewer-port",
-                                        str(self.target.port), server.uri], self.target.port)
+        web, problem = _start_and_wait([str(rerun_target.binary_of(viewer)), "--serve-web", "--bind", LOOPBACK,
+                                        "--web-viewer-port", str(self.target.port), server.uri], self.target.port,
+                                       tied=True)
         if problem:
             rec.disconnect()
             raise SimulationError(f"the web viewer could not start: {problem}")
@@ -302,7 +303,7 @@ class RerunSink:
         live_ticks = max(1, round(LIVE_CHUNK_S / run.control_dt_s))
         chunk_ticks = live_ticks if run.realtime else max(live_ticks, BATCH_CHUNK_TICKS)
         self._pose_every = max(1, round(1.0 / (POSE_RATE_HZ * run.control_dt_s)))
-        self._buf = _TickBuffer(chunk_ticks, math.ceil(chunk_ticks / self._pose_every), run.u_min, run.u_max)
+        self._buf = _TickBuffer(chunk_ticks, run.u_min, run.u_max)
         self._last_point = None
         self._last_heading_deg = self._last_course_deg = None
         self._guidance[:] = 0.0
@@ -322,40 +323,27 @@ class RerunSink:
             ),
         )
 
-    def on_tick(self, tick: Tick) -> None:
+    def on_block(self, rows: np.ndarray, saturated: np.ndarray, k0: int) -> None:
+        """Rows of ticks k0 .. (`cosim.observer.Observer`) copied into the chunk's buffer, a chunk sent each
+        time one is full: the chunks, and so every series and segment sent, are those of tick after tick."""
         buf = self._buf
         if buf is None:
             return
-        i = buf.n
-        buf.t_s[i] = tick.t_s
-        out = buf.outputs[i]
-        out[:, 0] = tick.y
-        out[:, 1] = tick.y_ref
-        out[:, 2] = tick.y_meas
-        buf.e[i] = tick.e
-        buf.inputs[i, :, 0] = tick.u_applied
-        buf.inputs[i, :, 1] = tick.u_cmd
-        buf.saturated[i] = tick.saturated
-        buf.K[i] = tick.K
-        buf.beta[i] = tick.beta
-        buf.phi_norm[i] = tick.phi_norm
-        buf.attitude[i] = (tick.roll_rad, tick.pitch_rad, tick.yaw_rad, tick.alpha_rad, tick.beta_rad)
-        buf.gust[i] = tick.gust_ned_mps
-        buf.wind[i] = tick.wind_ned_mps
-        buf.flight[i] = (tick.airspeed_mps, tick.altitude_m)
-        if self._outer:
-            self._guidance[:] = tick.guidance
-            buf.outer[i, :, 0] = self._guidance[_OUTER_COMMANDS]
-            buf.outer[i, :, 1] = tick.data[_OUTER_ACTUALS]
-        if tick.k % self._pose_every == 0:
-            j = buf.n_pose
-            buf.pose_t_s[j] = tick.t_s
-            buf.position_ned_m[j] = tick.position_ned_m
-            buf.rpy_rad[j] = (tick.roll_rad, tick.pitch_rad, tick.yaw_rad)
-            buf.n_pose = j + 1
-        buf.n = i + 1
-        if buf.full:
-            self._send_chunk()
+        at, n = 0, rows.shape[0]
+        while at < n:
+            if buf.n == 0:
+                buf.k0 = k0 + at
+            take = min(n - at, buf.rows.shape[0] - buf.n)
+            buf.rows[buf.n:buf.n + take] = rows[at:at + take]
+            buf.saturated[buf.n:buf.n + take] = saturated[at:at + take]
+            buf.n += take
+            at += take
+            if buf.full:
+                self._send_chunk()
+
+    def on_tick(self, tick: Tick) -> None:
+        """One tick: `on_block` of its row."""
+        self.on_block(tick.data[None], tick.saturated[None], tick.k)
 
     def on_end(self, outcome: Outcome) -> None:
         rec = self._rec
@@ -441,38 +429,44 @@ class RerunSink:
         if buf is None or rec is None or buf.n == 0:
             return
         n = buf.n
-        times = [rr.TimeColumn(layout.TIMELINE, duration=buf.t_s[:n])]
+        rows = buf.rows[:n]
+        times = [rr.TimeColumn(layout.TIMELINE, duration=rows[:, _T_S])]
 
         def send(path: str, values: np.ndarray) -> None:
             rec.send_columns(path, times, rr.Scalars.columns(scalars=values))
 
+        outputs = np.stack((rows[:, _Y], rows[:, _Y_REF], rows[:, _Y_MEAS]), axis=-1)  # [channel, (y, y_ref, y_meas)]
         for j, path in enumerate(layout.OUTPUT_PATHS):
-            send(path, buf.outputs[:n, j])
-        send(layout.ERRORS_PATH, buf.e[:n])
+            send(path, outputs[:, j])
+        send(layout.ERRORS_PATH, rows[:, _E])
+        inputs = buf.inputs[:n]
+        inputs[:, :, 0] = rows[:, _U_APPLIED]
+        inputs[:, :, 1] = rows[:, _U_CMD]
         for j, path in enumerate(layout.INPUT_PATHS):
-            send(path, buf.inputs[:n, j, buf.input_columns[j]])
+            send(path, inputs[:, j, buf.input_columns[j]])
         send(layout.SATURATED_PATH, buf.saturated[:n])
-        send(layout.GAIN_K_PATH, buf.K[:n])
-        send(layout.GAIN_BETA_PATH, buf.beta[:n])
-        send(layout.PHI_NORM_PATH, buf.phi_norm[:n])
-        attitude_deg = np.degrees(buf.attitude[:n])
-        attitude_deg[:, 2] = continuous_heading_deg(buf.attitude[:n, 2], self._last_heading_deg)
+        send(layout.GAIN_K_PATH, rows[:, _K])
+        send(layout.GAIN_BETA_PATH, rows[:, _BETA])
+        send(layout.PHI_NORM_PATH, rows[:, _PHI_NORM])
+        attitude_deg = np.degrees(rows[:, _ATTITUDE])  # [roll, pitch, yaw, alpha, beta]
+        attitude_deg[:, 2] = continuous_heading_deg(rows[:, _ATTITUDE[2]], self._last_heading_deg)
         self._last_heading_deg = float(attitude_deg[-1, 2])
         for j, path in enumerate(layout.ATTITUDE_PATHS):
             send(path, attitude_deg[:, j])
-        for values, path in zip((buf.gust[:n], buf.wind[:n], buf.flight[:n, 0], buf.flight[:n, 1]),
+        for values, path in zip((rows[:, _GUST], rows[:, _WIND], rows[:, _FLIGHT[0]], rows[:, _FLIGHT[1]]),
                                 layout.ENVIRONMENT_PATHS):
             send(path, values)
         if self._outer:
-            self._send_outer(send, attitude_deg[:, 2])
-        self._send_pose()
-        self._send_loiter(buf.t_s[n - 1])
+            self._guidance[:] = rows[-1, _GUIDANCE]
+            self._send_outer(send, rows, attitude_deg[:, 2])
+        self._send_pose(rows, buf.k0)
+        self._send_loiter(float(rows[-1, _T_S]))
         buf.n = 0
 
-    def _send_outer(self, send, heading_deg: np.ndarray) -> None:
+    def _send_outer(self, send, rows: np.ndarray, heading_deg: np.ndarray) -> None:
         """The outer loop's commanded and actual series (`layout.OUTER_PATHS`), angles in degrees."""
-        outer = self._buf.outer[:self._buf.n].copy()
-        outer[:, :2] = np.degrees(outer[:, :2])
+        outer = np.stack((rows[:, _GUIDANCE][:, _OUTER_COMMANDS], rows[:, _OUTER_ACTUALS]), axis=-1)
+        outer[:, :2] = np.degrees(outer[:, :2])  # [bank, pitch, altitude, airspeed, heading] x [commanded, actual]
         outer[:, 4, 0] = continuous_heading_deg(outer[:, 4, 0], self._last_course_deg)
         outer[:, 4, 1] = heading_deg
         self._last_course_deg = float(outer[-1, 4, 0])
@@ -492,33 +486,36 @@ class RerunSink:
             g.centre_north_m, g.centre_east_m, g.radius_m, g.altitude_cmd_m)]))
         rec.log(layout.LOITER_CENTRE_PATH, rr.Points3D([[g.centre_north_m, g.centre_east_m, -g.altitude_cmd_m]]))
 
-    def _send_pose(self) -> None:
-        buf, rec = self._buf, self._rec
-        m = buf.n_pose
+    def _send_pose(self, rows: np.ndarray, k0: int) -> None:
+        """The 3D pose at the chunk's ticks k with k % `_pose_every` == 0 (`rows` from tick k0 on)."""
+        posed = rows[(-k0) % self._pose_every::self._pose_every]
+        m = posed.shape[0]
         if not m:
             return
-        rpy = buf.rpy_rad[:m]
-        times = [rr.TimeColumn(layout.TIMELINE, duration=buf.pose_t_s[:m])]
-        rec.send_columns(layout.AIRCRAFT_PATH, times, rr.Transform3D.columns(translation=buf.position_ned_m[:m]))
+        rec, position = self._rec, posed[:, _POSITION]
+        rpy = posed[:, _RPY]
+        times = [rr.TimeColumn(layout.TIMELINE, duration=posed[:, _T_S])]
+        rec.send_columns(layout.AIRCRAFT_PATH, times, rr.Transform3D.columns(translation=position))
         rec.send_columns(layout.ATTITUDE_FRAME_PATH, times,
                          rr.Transform3D.columns(quaternion=quaternions_xyzw(rpy[:, 0], rpy[:, 1], rpy[:, 2])))
-        points = buf.position_ned_m[:m]
+        points = position
         if self._last_point is not None:
             points = np.vstack([self._last_point, points])
-        rec.set_time(layout.TIMELINE, duration=buf.pose_t_s[m - 1])
+        rec.set_time(layout.TIMELINE, duration=posed[-1, _T_S])
         rec.log(layout.FLIGHT_PATH_PATH, rr.LineStrips3D([points]))
-        self._last_point = buf.position_ned_m[m - 1].copy()
-        buf.n_pose = 0
+        self._last_point = position[-1].copy()
 
 
-def _start_and_wait(argv: list[str], port: int) -> tuple[subprocess.Popen | None, str]:
+def _start_and_wait(argv: list[str], port: int, tied: bool = False) -> tuple[subprocess.Popen | None, str]:
     """Start a rerun process and wait until it listens on `port` of 127.0.0.1: `(process, '')`, or `(None, why
     not)` when it exits first or `VIEWER_START_TIMEOUT_S` passes. Its output goes to a temporary file, read
     back for the reason. It runs in its own session, so a Ctrl-C meant for the flight does not stop it: a
-    native viewer outlives this process, a web viewer is stopped by `RerunSink.close`."""
+    native viewer outlives this process; a web viewer (`tied`) is stopped by `RerunSink.close`, and gets
+    SIGKILL if this process ends by a path that does not run it (`cosim.children`). Called from the main
+    thread, which lives as long as the process (the death signal follows the thread that started the child)."""
     with tempfile.TemporaryFile("w+") as log:
         process = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                   start_new_session=True)
+                                   start_new_session=True, preexec_fn=children.preexec_tied() if tied else None)
         deadline = time.monotonic() + VIEWER_START_TIMEOUT_S
         survived_from = None
         while time.monotonic() < deadline:
