@@ -18,6 +18,9 @@ from cosim.observer import GUIDANCE_SLOTS
 from cosim.paper_data import C
 from cosim.recorder import Recording
 
+pytestmark = pytest.mark.slow
+"""Each test flies JSBSim for tens of seconds with the outer loop."""
+
 GUST = CosineGust()
 DEG = math.pi / 180.0
 SURFACES = [0, 2, 3]  # elevator, aileron, rudder in u = [elevator, thrust, aileron, rudder]
