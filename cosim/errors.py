@@ -15,6 +15,10 @@ class SettingError(UsageError):
         self.setting = setting
         self.problem = problem
 
+    def __reduce__(self):
+        """Pickled as its two arguments (a pool's worker sends it back to the caller whole)."""
+        return type(self), (self.setting, self.problem)
+
 
 class SimulationError(RuntimeError):
     """A run that had to stop (divergence, failed trim): the CLI prints the message and exits 1."""

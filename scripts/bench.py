@@ -309,7 +309,7 @@ def _fleet() -> dict:
     from cosim.fleet import fly_fleet
 
     base = case_config("jsbsim", FLEET_S)
-    fly_fleet([dataclasses.replace(base, duration_s=1e-3, seed=i) for i in range(2)])  # the fleet's kernels
+    fly_fleet([dataclasses.replace(case_config("jsbsim", 1e-3), seed=i) for i in range(2)])  # the fleet's kernels
     configs = [dataclasses.replace(base, seed=i) for i in range(FLEET_N)]
     rss0 = _peak_rss_mb()
     result = fly_fleet(configs)

@@ -100,3 +100,25 @@ def test_outside_a_pool_a_chunk_just_flies(lock_path, monkeypatch):
     chunk = _Chunk(compiles=True)
     first_compile.fly_first(chunk, CONFIGS)
     assert [ref for ref, _, _ in chunk.calls] == [False] and not chunk.compiles
+
+
+def test_the_warm_up_flies_a_chunk_whose_gust_starts_after_its_two_ticks(lock_path, monkeypatch):
+    """The paper's gust starts at 10 s, and a flight's gust must start within it: the warm-up's two ticks
+    bring their gust's start to 0, so the warm-up flies (and compiles the gust's kernels) instead of ending
+    at its settings. (Before, the short settings were refused before the warm-up began, in the worker, and
+    the chunk failed.)"""
+    from cosim.environment.gust import CosineGust
+
+    monkeypatch.setattr(first_compile, "rank", 1)
+    gusty = [FlightConfig(plant="paper", duration_s=12.0, seed=seed, gust=CosineGust(start_s=10.0)) for seed in (0, 1)]
+    seen = []
+
+    def chunk(configs):
+        if os.environ.get(ENV_REFERENCE) == "1":
+            seen.extend(configs)
+        return ["row"] * len(configs)
+
+    first_compile._warm_up(chunk, gusty)
+    tick = gusty[0].control_dt_s
+    assert [(c.duration_s, c.gust.start_s, c.gust.magnitude_mps, c.seed) for c in seen] == [
+        (2 * tick, 0.0, gusty[0].gust.magnitude_mps, 0), (2 * tick, 0.0, gusty[0].gust.magnitude_mps, 1)]

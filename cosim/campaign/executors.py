@@ -28,6 +28,7 @@ import contextlib
 import logging
 import multiprocessing
 import os
+import pickle
 import queue
 import re
 import signal
@@ -93,10 +94,21 @@ def _serve(conn) -> None:
             reply = (True, fn(*args))
         except BaseException as exc:  # sent back to the caller's future, as a pool would
             reply = (False, exc)
-        try:
-            conn.send(reply)
-        except Exception:  # the exception does not pickle: send its text
-            conn.send((False, RuntimeError("".join(traceback.format_exception(reply[1])))))
+        conn.send(_readable(reply))
+
+
+def _readable(reply: tuple) -> tuple:
+    """`reply` as the parent can read it: an exception that does not come back whole through pickle (say, one
+    whose `__init__` takes other arguments than its `args`: it pickles, but unpickling it raises) is sent as
+    a `RuntimeError` holding its traceback's text, so the parent never meets an unreadable reply."""
+    ok, value = reply
+    if ok:
+        return reply
+    try:
+        pickle.loads(pickle.dumps(value))
+    except Exception:
+        return False, RuntimeError("".join(traceback.format_exception(value)))
+    return reply
 
 
 class LocalPool(cf.Executor):
@@ -166,6 +178,9 @@ class LocalPool(cf.Executor):
                     self._processes.discard(process)
                 future.set_exception(WorkerLost(f"worker process {process.pid} died (exit code {process.exitcode})"))
                 process = conn = None
+                continue
+            except BaseException as exc:  # a call that does not pickle, a reply that does not unpickle: the
+                future.set_exception(exc)  # caller's error, never a future left waiting (the run would hang)
                 continue
             (future.set_result if ok else future.set_exception)(value)
         if conn is not None:

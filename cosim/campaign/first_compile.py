@@ -106,14 +106,17 @@ def _would_compile() -> None:
 
 
 def _warm_up(fly: Callable[[Sequence], list], configs: Sequence) -> None:
-    """Two ticks of every flight of the chunk under the reference law, their results thrown away. A flight
+    """Two ticks of every flight of the chunk under the reference law, their results thrown away; a flight's
+    gust starts at once (a gust must start within the flight, and so its kernels compile too). A flight
     that cannot fly so is the chunk's own business: any failure here only ends the warm-up."""
     from controller.kernel import ENV_REFERENCE
 
-    short = [dataclasses.replace(c, duration_s=2 * c.control_dt_s, steady_window_s=None) for c in configs]
     before = os.environ.get(ENV_REFERENCE)
     os.environ[ENV_REFERENCE] = "1"
     try:
+        short = [dataclasses.replace(c, duration_s=2 * c.control_dt_s, steady_window_s=None,
+                                     gust=None if c.gust is None else dataclasses.replace(c.gust, start_s=0.0))
+                 for c in configs]
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
             fly(short)
