@@ -20,6 +20,12 @@ Run (from the repository's root, after `pip install -e ".[test,dev]"`):
     python scripts/mutate.py                      # every module of MODULES, then the table
     python scripts/mutate.py cosim/gains.py       # some modules only
     python scripts/mutate.py --table              # the table of the modules already run, no run
+    python scripts/mutate.py cosim/sinks/mavlink_sink.py --only '*ǁ_trusted*' --only '*ǁ_for_us*'
+
+`--only GLOB` (repeatable) runs only the module's mutants whose mutmut name, after the module's dotted name
+and a dot, matches one of the globs (`fnmatch`; a method's name is `xǁClassǁmethod__mutmut_N`, a function's
+`x_function__mutmut_N`), and scores only those: for a module too large to run whole; the table marks the
+row "(part)" and `scores.json` keeps the globs.
 
 then `mutmut show NAME` shows a mutant's change. The scores, and the names of the mutants not killed, are kept
 in `mutants/scores.json`; the scores are printed as a Markdown table, the one `scripts/MUTATION.md` holds.
@@ -34,6 +40,7 @@ A new test file that covers a module belongs in the module's entry of `MODULES`.
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import importlib.util
 import json
 import os
@@ -63,7 +70,8 @@ MODULES = {
     "controller/reference.py": ["test_controller_reference.py", "test_controller.py"],
     "controller/outer_loop.py": ["test_outer_loop.py"],
     "controller/kernel.py": ["test_controller_kernel.py", "test_controller_interface.py"],
-    "cosim/sinks/mavlink_sink.py": ["test_mavlink_sink.py", "test_mavlink_device.py"],
+    "cosim/sinks/mavlink_sink.py": ["test_mavlink_sink.py", "test_mavlink_device.py", "test_mavlink_trust.py",
+                                    "test_mavlink_flood.py", "test_observer_blocks.py", "test_mavlink_parse.py"],
     "controller/rise.py": ["test_controller.py", "test_controller_interface.py", "test_sdu.py"],
 }
 """Each module mutated, by its number of mutants, and the test files (in `tests/`) whose fast tests cover it; the
@@ -76,7 +84,7 @@ ENVIRONMENT = {"NUMBA_DISABLE_JIT": "1", "COSIM_JSBSIM_NATIVE": "0"}
 """What the runs set (module docstring)."""
 
 
-def run_module(module: str, max_children: int | None) -> None:
+def run_module(module: str, max_children: int | None, only: list[str]) -> None:
     """mutmut over one module's mutants with its tests, in this process (the child that `main` starts). Every
     module of `MODULES` is mutated in the one copy, so that the copy stays valid whichever module runs."""
     from mutmut import configuration
@@ -86,29 +94,35 @@ def run_module(module: str, max_children: int | None) -> None:
     config.only_mutate = list(MODULES)
     config.pytest_add_cli_args_test_selection = [*FAST_TIER, *(f"tests/{name}" for name in MODULES[module]),
                                                   *(f"--deselect={test}" for test in DESELECTED)]
-    args = ["run", *([] if max_children is None else ["--max-children", str(max_children)]), mutant_glob(module)]
+    globs = [mutant_glob(module, pattern) for pattern in only] or [mutant_glob(module)]
+    args = ["run", *([] if max_children is None else ["--max-children", str(max_children)]), *globs]
     cli(args, standalone_mode=False)
 
 
-def mutant_glob(module: str) -> str:
-    """mutmut's names of a module's mutants: `controller/rise.py` -> `controller.rise.*`."""
-    return module.removesuffix(".py").replace("/", ".") + ".*"
+def mutant_glob(module: str, pattern: str = "*") -> str:
+    """mutmut's names of a module's mutants (those matching `pattern` after the module's name and a dot):
+    `controller/rise.py` -> `controller.rise.*`."""
+    return module.removesuffix(".py").replace("/", ".") + "." + pattern
 
 
-def score(module: str) -> dict:
-    """One module's mutants by mutmut's verdict (a count each), and the names of those not killed (a list
-    each), read from its results in `mutants/` (which mutmut resets when the next module runs)."""
+def score(module: str, only: list[str]) -> dict:
+    """One module's mutants (those `only`'s globs match, or all) by mutmut's verdict (a count each), and the
+    names of those not killed (a list each), read from its results in `mutants/` (which mutmut resets when
+    the next module runs)."""
     from mutmut.stats import status_by_exit_code
 
     meta = json.loads((ROOT / "mutants" / f"{module}.meta").read_text())
+    globs = [mutant_glob(module, pattern) for pattern in only] or [mutant_glob(module)]
     counts: dict[str, int] = {}
     names: dict[str, list[str]] = {}
     for name, exit_code in sorted(meta["exit_code_by_key"].items()):
+        if not any(fnmatch.fnmatchcase(name, glob) for glob in globs):
+            continue
         status = status_by_exit_code[exit_code]
         counts[status] = counts.get(status, 0) + 1
         if status not in ("killed", "timeout"):
             names.setdefault(status, []).append(name)
-    return {"counts": counts, "not killed": names}
+    return {"counts": counts, "not killed": names, **({"only": only} if only else {})}
 
 
 def table(scores: dict[str, dict]) -> str:
@@ -122,7 +136,8 @@ def table(scores: dict[str, dict]) -> str:
         row = [sum(counts.values()), killed, counts.get("survived", 0), counts.get("no tests", 0)]
         row.append(row[0] - sum(row[1:]))
         totals = [t + r for t, r in zip(totals, row)]
-        lines.append(f"| `{module}` | " + " | ".join(map(str, row)) + f" | {_percent(row[1], row[0])} |")
+        part = " (part)" if scores[module].get("only") else ""
+        lines.append(f"| `{module}`{part} | " + " | ".join(map(str, row)) + f" | {_percent(row[1], row[0])} |")
     lines.append("| all | " + " | ".join(map(str, totals)) + f" | {_percent(totals[1], totals[0])} |")
     return "\n".join(lines)
 
@@ -136,11 +151,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("modules", nargs="*", help="modules to run (default: all of MODULES)")
     parser.add_argument("--max-children", type=int, help="mutants run at once (default: the number of cores)")
     parser.add_argument("--table", action="store_true", help="print the table of the modules already run")
+    parser.add_argument("--only", action="append", default=[], metavar="GLOB",
+                        help="run and score only the mutants matching GLOB (module docstring); repeatable")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     os.chdir(ROOT)
     if args.child:
-        run_module(args.child, args.max_children)
+        run_module(args.child, args.max_children, args.only)
         return 0
     if importlib.util.find_spec("mutmut") is None:
         print('mutate: mutmut is not installed (pip install -e ".[dev]")', file=sys.stderr)
@@ -155,11 +172,12 @@ def main(argv: list[str] | None = None) -> int:
         child = [sys.executable, str(Path(__file__).resolve()), "--child", module]
         if args.max_children is not None:
             child += ["--max-children", str(args.max_children)]
+        child += [f"--only={pattern}" for pattern in args.only]
         done = subprocess.run(child, env={**os.environ, **ENVIRONMENT})
         if done.returncode != 0:
             print(f"mutate: mutmut failed on {module} (exit {done.returncode})", file=sys.stderr)
             continue
-        scores[module] = score(module)
+        scores[module] = score(module, args.only)
         SCORES.write_text(json.dumps(scores, indent=1))
     print(table(scores))
     return 0
