@@ -73,7 +73,7 @@ MODULES = {
     "controller/kernel.py": ["test_controller_kernel.py", "test_controller_interface.py"],
     "cosim/sinks/mavlink_sink.py": ["test_mavlink_sink.py", "test_mavlink_device.py", "test_mavlink_trust.py",
                                     "test_mavlink_flood.py", "test_observer_blocks.py", "test_mavlink_parse.py"],
-    "controller/rise.py": ["test_controller.py", "test_controller_interface.py", "test_sdu.py"],
+    "controller/rise.py": ["test_controller.py", "test_controller_interface.py", "test_sdu.py", "test_law_oracle.py"],
 }
 """Each module mutated, by its number of mutants, and the test files (in `tests/`) whose fast tests cover it; the
 closed-loop flights (`test_controller_closed_loop.py`) are left out: run as Python they take tens of seconds."""

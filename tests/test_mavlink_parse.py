@@ -22,7 +22,8 @@ from cosim.observer import Tick
 from cosim.sinks.mavlink_signing import SigningCodec
 from cosim.sinks.mavlink_sink import MAX_MESSAGES_PER_TICK, MavlinkSink
 from test_mavlink_sink import FakeGains, run_info
-from test_mavlink_trust import DT_S, LOOPBACK_WAIT_S, WAIT_TICKS, Peer, Sink, closing, open_pair  # noqa: F401 - closing: a fixture
+from test_mavlink_trust import (DT_S, LOOPBACK_WAIT_S, WAIT_TICKS, Peer, Sink,  # noqa: F401 - closing: a fixture
+                                closing, open_pair)
 
 
 def _bad_crc(packet: bytes) -> bytes:

@@ -1,5 +1,6 @@
 """`controller.reference` against formulas written out here: `expm` against e^0 = I and a rotation's closed
-form, and `SineExcitation` and `sine_rows` against the formula of their docstring: u_m(t) = w(t) (offset + amplitude sin(omega t)), du_m/dt = w amplitude omega cos(omega t) + dw/dt
+form; `ReferenceModel`'s refusals (Section 3); `SineExcitation` and `sine_rows` against their docstring's
+formula: u_m(t) = w(t) (offset + amplitude sin(omega t)), du_m/dt = w amplitude omega cos(omega t) + dw/dt
 (offset + amplitude sin(omega t)), with w = (1 - cos(pi t / T)) / 2 and dw/dt = pi / (2 T) sin(pi t / T)
 for t < T, and w = 1, dw/dt = 0 exactly from t = T on; T = fade_in_s, 0 meaning no fade.
 
