@@ -60,7 +60,7 @@ MODULES = {
     "cosim/gains.py": ["test_gain_ranges.py", "test_gains_table.py", "test_controller.py",
                        "test_mavlink_params_unit.py", "test_records.py"],
     "controller/shaper.py": ["test_outer_loop.py", "test_shaper_filter.py"],
-    "cosim/campaign/report.py": ["test_campaign_schema.py", "test_campaign_report.py"],
+    "cosim/campaign/report.py": ["test_campaign_schema.py", "test_campaign_report.py", "test_campaign_format.py"],
     "controller/reference.py": ["test_controller_reference.py", "test_controller.py"],
     "controller/outer_loop.py": ["test_outer_loop.py", "test_outer_loop_oracles.py"],
     "controller/kernel.py": ["test_controller_kernel.py", "test_controller_interface.py"],
