@@ -62,7 +62,7 @@ MODULES = {
     "controller/shaper.py": ["test_outer_loop.py", "test_shaper_filter.py"],
     "cosim/campaign/report.py": ["test_campaign_schema.py", "test_campaign_report.py", "test_campaign_format.py"],
     "controller/reference.py": ["test_controller_reference.py", "test_controller.py"],
-    "controller/outer_loop.py": ["test_outer_loop.py", "test_outer_loop_oracles.py"],
+    "controller/outer_loop.py": ["test_outer_loop.py", "test_outer_loop_oracles.py", "test_outer_loop_swing.py"],
     "controller/kernel.py": ["test_controller_kernel.py", "test_controller_interface.py"],
     "cosim/sinks/mavlink_sink.py": ["test_mavlink_sink.py", "test_mavlink_device.py"],
     "controller/rise.py": ["test_controller.py", "test_controller_interface.py", "test_sdu.py"],
