@@ -110,3 +110,26 @@ def test_the_guidance_of_a_loiter_update_is_its_geometry_and_a_holds_is_zero():
     hold = first_update(Task(), nav, nav, DATUM_MPS).memory.guidance
     assert (hold.manoeuvre, hold.target_distance_m, hold.target_bearing_rad, hold.radius_error_m,
             hold.centre_north_m, hold.centre_east_m, hold.radius_m) == (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+def test_the_body_rates_are_the_euler_rates_of_the_three_laws():
+    """Banked 0.2 rad and pitched 0.1 rad: the Euler rates recovered from c = [q, v, p, r] by the inverse
+    kinematics (phi' = p + tan(theta) (q sin(phi) + r cos(phi)), theta' = q cos(phi) - r sin(phi),
+    psi' = (q sin(phi) + r cos(phi)) / cos(theta)) are the pitch law k_theta (theta_c - theta) (clipped to
+    the pitch-rate limit), the bank law dphi_c/dt + k_phi (phi_c - phi) + k_phi_i int (phi_c - phi) and the
+    coordinated turn g tan(phi) / V."""
+    phi, theta, airspeed = 0.2, 0.1, 24.0
+    state = first_update(Task(heading_rad=0.003), level(), level(pitch_rad=theta, roll_rad=phi), airspeed)
+    g = state.memory.guidance
+    q, p, r = state.c[0], state.c[2], state.c[3]
+    phi_dot = p + math.tan(theta) * (q * math.sin(phi) + r * math.cos(phi))
+    theta_dot = q * math.cos(phi) - r * math.sin(phi)
+    psi_dot = (q * math.sin(phi) + r * math.cos(phi)) / math.cos(theta)
+    pitch_law = min(max(GAINS.k_theta * (g.pitch_cmd_rad - theta), -GAINS.pitch_rate_max_rps),
+                    GAINS.pitch_rate_max_rps)
+    bank_law = (g.roll_cmd_rad / UPDATE_DT_S + GAINS.k_phi * (g.roll_cmd_rad - phi)
+                + GAINS.k_phi_i * (g.roll_cmd_rad - phi) * UPDATE_DT_S)
+    assert abs(pitch_law) > 0.01 and abs(bank_law) > 0.01
+    assert theta_dot == pytest.approx(pitch_law, abs=1e-12)
+    assert phi_dot == pytest.approx(bank_law, abs=1e-12)
+    assert psi_dot == pytest.approx(GRAVITY_MPS2 * math.tan(phi) / airspeed, abs=1e-12)
