@@ -62,9 +62,10 @@ def test_the_heading_hold_and_the_turn_rate_count_the_airspeed_floored_at_half_t
 
 def test_the_holds_see_the_measurement_minus_the_excitations_swing():
     """At an update at 2.34 s, an aircraft measured at the hold's attitude and altitude plus the swing there
-    gets the commands the loop without excitation gives the aircraft measured without it."""
+    gets the commands the loop without excitation gives the aircraft measured without it. The heading is
+    0.004 rad off the task's, so that the bank asked is below one update's slew and shows the heading seen."""
     k = 2340  # an update tick (a multiple of 20)
-    task = Task(altitude_m=70.0, heading_rad=0.5)
+    task = Task(altitude_m=70.0, heading_rad=0.304)
     start = Navigation(0.0, -0.03, 0.2, 60.0, 0.0, 0.0, DATUM_MPS, 0.0, 0.0)
     nav = Navigation(0.1, 0.02, 0.3, 58.0, 10.0, 20.0, 24.0, 3.0, -1.0)
     results = []
