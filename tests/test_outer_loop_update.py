@@ -44,6 +44,9 @@ def test_a_climb_feeds_its_rate_forward_into_the_pitch_command():
     expected = theta_0 + climb / 20.0 - GAINS.k_h * (-climb * UPDATE_DT_S) - GAINS.k_hd * (0.0 - climb)
     assert expected < GAINS.theta_max_rad  # unclipped
     assert state.memory.guidance.pitch_cmd_rad == pytest.approx(expected, abs=1e-12)
+    guidance = state.memory.guidance  # the slewed command and h_h - h_c
+    assert (guidance.altitude_cmd_m, guidance.altitude_error_m) == (pytest.approx(60.04, abs=1e-12),
+                                                                    pytest.approx(-0.04, abs=1e-12))
 
 
 @pytest.mark.parametrize("airspeed_mps, counted_mps", [(20.0, 20.0), (5.0, 12.5)], ids=["measured", "floored"])
@@ -108,6 +111,11 @@ def test_the_guidance_of_a_loiter_update_is_its_geometry_and_a_holds_is_zero():
     assert (g.target_distance_m, g.radius_error_m) == (pytest.approx(d, abs=1e-12), pytest.approx(d - 200.0, abs=1e-12))
     assert g.target_bearing_rad == pytest.approx(math.atan2(-170.0, -200.0), abs=1e-12)
     assert (g.manoeuvre, g.centre_north_m, g.centre_east_m, g.radius_m) == (2.0, 100.0, -50.0, 200.0)
+    chi_c = math.atan2(170.0, 200.0) + 0.5 * math.pi + math.atan(GAINS.k_orbit * (d - 200.0) / 200.0)  # clockwise
+    assert g.course_cmd_rad == pytest.approx((chi_c + math.pi) % (2.0 * math.pi) - math.pi, abs=1e-12)
+    assert g.airspeed_cmd_mps == 25.0  # the task's, no excitation
+    held = first_update(Task(heading_rad=0.4, airspeed_mps=21.0), nav, nav, DATUM_MPS).memory.guidance
+    assert held.course_cmd_rad == pytest.approx(0.4, abs=1e-15) and held.airspeed_cmd_mps == 21.0  # wrapped
     hold = first_update(Task(), nav, nav, DATUM_MPS).memory.guidance
     assert (hold.manoeuvre, hold.target_distance_m, hold.target_bearing_rad, hold.radius_error_m,
             hold.centre_north_m, hold.centre_east_m, hold.radius_m) == (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
