@@ -83,6 +83,10 @@ def test_the_holds_see_the_measurement_minus_the_excitations_swing():
             assert np.max(np.abs(swing[:3])) > 0.01 and abs(swing[3]) > 0.1  # a swing that shows
         _, _, after = outer.step(state, measured, 24.0)
         results.append(after)
+        if excitation is not None:  # the airspeed asked shows the excitation's mean offset (no fade here)
+            assert abs(outer.swing.v_offset_mps) > 0.01
+            assert after.memory.guidance.airspeed_cmd_mps == pytest.approx(25.0 + outer.swing.v_offset_mps,
+                                                                           abs=1e-12)
     with_x, without = results
     np.testing.assert_allclose(with_x.c, without.c, rtol=0, atol=1e-9)
     for name in ("pitch_cmd_rad", "roll_cmd_rad", "altitude_cmd_m", "altitude_error_m"):
@@ -116,7 +120,8 @@ def test_the_guidance_of_a_loiter_update_is_its_geometry_and_a_holds_is_zero():
     assert g.airspeed_cmd_mps == 25.0  # the task's, no excitation
     held = first_update(Task(heading_rad=0.4, airspeed_mps=21.0), nav, nav, DATUM_MPS).memory.guidance
     assert held.course_cmd_rad == pytest.approx(0.4, abs=1e-15) and held.airspeed_cmd_mps == 21.0  # wrapped
-    hold = first_update(Task(), nav, nav, DATUM_MPS).memory.guidance
+    held_task = Task(centre_north_m=5.0, centre_east_m=-3.0, radius_m=150.0)  # a loiter's fields, held
+    hold = first_update(held_task, nav, nav, DATUM_MPS).memory.guidance
     assert (hold.manoeuvre, hold.target_distance_m, hold.target_bearing_rad, hold.radius_error_m,
             hold.centre_north_m, hold.centre_east_m, hold.radius_m) == (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
